@@ -1,0 +1,482 @@
+"""The MJX touch environment: pure ``reset(rng)`` / ``step(state, action)`` over MJX state.
+
+One environment per motor operator (``tap`` or ``swipe``), mujoco_playground style: a
+:func:`default_config` beside it, named reward terms times config weights, and every term
+reported as a metric. All functions are jittable and ``vmap``-able; Brax PPO drives them
+thousands wide (:mod:`l2m_jax.train`).
+
+What one step does, in order:
+
+1. motor noise on the action (paper Eq. 1, from the state's PRNG key);
+2. relative control ``u = clip(u + a, -1, 1)`` with the masked hand muscles held, sigmoid map
+   to ``ctrl``;
+3. ``n_substeps`` MJX physics steps (2 ms each by default; control step 10 ms);
+4. the touch sensor (:mod:`l2m_jax.touch`) and the task's events;
+5. the reward terms (:mod:`l2m_jax.reward`) for the curriculum stage in the state;
+6. episode end: success, timeout, out of bounds, broken swipe, or non-finite physics. An ended
+   episode restarts inside ``step`` (so Brax's auto-reset wrapper is not needed): from the end of
+   the movement just made with probability ``chain_prob`` after a success -- this is how chained
+   operators learn to start where the last one ended -- otherwise from the rest pose. A world whose
+   physics went non-finite is always replaced by the rest state and counted in the metrics.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from flax import struct
+from ml_collections import config_dict
+
+from l2m_jax import control, curriculum, noise, rest, reward, scene, touch
+from l2m_jax._mjx import mjx
+
+OPERATORS = ("tap", "swipe")
+TAP, SWIPE = 0, 1
+
+
+def default_config() -> config_dict.ConfigDict:
+    """Configuration of the touch environment. Override entries, then pass to :class:`TouchEnv`."""
+    c = config_dict.ConfigDict()
+    c.operator = "tap"                    # tap | swipe
+    c.scene = config_dict.ConfigDict(dict(
+        posture="flat",                   # flat | handheld
+        hand="full",                      # full (38 joints, 63 muscles) | locked (hand rigid)
+        solver="newton", iterations=4, ls_iterations=8, tolerance=1e-6,
+        table_contact=True, fingertip_radius=0.006,
+        phone_pos=config_dict.placeholder(tuple), phone_tilt=config_dict.placeholder(float),
+    ))
+    c.impl = "jax"                        # MJX implementation: jax | warp
+    c.sim_dt = 0.002                      # physics step (s)
+    c.ctrl_dt = 0.01                      # control step (s): 5 physics steps
+    c.episode_seconds = 2.5
+    c.noise = config_dict.ConfigDict(dict(enabled=True, k_sdn=noise.K_SDN, k_cn=noise.K_CN))
+    c.touch_threshold_mm = 0.5
+    c.reward = config_dict.ConfigDict(dict(
+        style="normal",                   # fast | normal | accurate (wrong-contact weight)
+        w_error=config_dict.placeholder(float),  # overrides the style's weight when set
+        w_distance=1.0, w_activation=10.0, w_jerk=1.0,
+        terminal=1000.0, shaping_budget=900.0,
+        dist_scale=0.25, jerk_scale=500.0,
+    ))
+    c.curriculum = config_dict.ConfigDict(dict(
+        levels=curriculum.DEFAULT_LEVELS, start_level=0, threshold=0.92, min_episodes=256,
+    ))
+    # Fixed-task overrides (evaluation): set to pin the button diameter / tolerance / stage.
+    c.target = config_dict.ConfigDict(dict(
+        width_mm=config_dict.placeholder(float),
+        tolerance_mm=config_dict.placeholder(float),
+        margin_mm=1.0,                    # keep the whole button this far inside the screen
+    ))
+    c.swipe = config_dict.ConfigDict(dict(
+        min_length_mm=20.0, max_length_mm=100.0, region_radius_mm=8.0,
+    ))
+    c.rest_control = "hold"               # hold: activations that hold the start pose | zero
+    c.chain_prob = 0.5                    # after a success, continue from where it ended
+    c.bounds = (0.10, 0.16, 0.20)         # out-of-bounds box around the phone, phone frame (m)
+    c.obs_time = True                     # append the elapsed fraction of the episode
+    c.obs_control = True                  # append the relative control state u (efference copy)
+    return c
+
+
+def scene_config(cfg) -> scene.SceneConfig:
+    s = cfg.scene
+    return scene.SceneConfig(
+        posture=s.posture, hand=s.hand, fingertip_radius=s.fingertip_radius,
+        timestep=cfg.sim_dt, solver=s.solver, iterations=s.iterations,
+        ls_iterations=s.ls_iterations, tolerance=s.tolerance, table_contact=s.table_contact,
+        phone_pos=tuple(s.phone_pos) if s.phone_pos is not None else None,
+        phone_tilt=s.phone_tilt)
+
+
+@struct.dataclass
+class State:
+    """Environment state (the fields Brax's training code reads: obs, reward, done, metrics, info)."""
+
+    data: Any
+    obs: jax.Array
+    reward: jax.Array
+    done: jax.Array
+    metrics: dict
+    info: dict
+
+
+# observation layout: name -> size (nu for the activations)
+def obs_layout(nu: int, with_time: bool, with_control: bool) -> dict:
+    layout = {"activation": nu, "tip_pos": 3, "tip_vel": 3, "goal_pos": 3, "next_goal_pos": 3,
+              "distance": 1, "width": 1, "contact": 3, "fatigue": 1, "operator": 1}
+    if with_time:
+        layout["time"] = 1
+    if with_control:
+        layout["control"] = nu
+    return layout
+
+
+# normalisation of positions (REFERENCE.md, "Observation"): world box -> [-1, 1]
+POS_LO = np.array([-0.1, -0.37, 1.0], np.float32)
+POS_HI = np.array([0.1, -0.12, 1.26], np.float32)
+
+
+def normalise_pos(p, xp=jnp):
+    return 2.0 * (p - POS_LO) / (POS_HI - POS_LO) - 1.0
+
+
+class TouchEnv:
+    """Tap or swipe on the simulated phone. ``reset``/``step`` are pure and jittable."""
+
+    def __init__(self, config: config_dict.ConfigDict | None = None):
+        cfg = config if config is not None else default_config()
+        if cfg.operator not in OPERATORS:
+            raise ValueError(f"operator must be one of {OPERATORS}, not {cfg.operator!r}")
+        if cfg.reward.style not in reward.STYLE_ERROR_WEIGHT:
+            raise ValueError(f"style must be one of {tuple(reward.STYLE_ERROR_WEIGHT)}, "
+                             f"not {cfg.reward.style!r}")
+        n_sub = cfg.ctrl_dt / cfg.sim_dt
+        if abs(n_sub - round(n_sub)) > 1e-6 or round(n_sub) < 1:
+            raise ValueError(f"ctrl_dt ({cfg.ctrl_dt}) must be a multiple of sim_dt ({cfg.sim_dt})")
+        self.config = cfg
+        self.operator = cfg.operator
+        self.n_substeps = int(round(n_sub))
+        self.n_steps = int(round(cfg.episode_seconds / cfg.ctrl_dt))
+        self.scene_config = scene_config(cfg)
+        self.mj_model = scene.mjx_model(self.scene_config)
+        self.index = scene.scene_index(self.mj_model)
+        self.phone = self.scene_config.phone
+        self.screen = touch.Screen.from_scene(self.index, self.phone)
+        self.mjx_model = mjx.put_model(self.mj_model, impl=cfg.impl)
+        self.levels = curriculum.level_table(cfg.curriculum.levels)
+        self.weights = reward.weights(cfg.reward, self.operator)
+        self.scale = reward.shaping_scale(cfg.reward, self.operator, self.n_steps)
+        idx = self.index
+        if self.mj_model.na != idx.nu or not np.array_equal(self.mj_model.actuator_actadr,
+                                                              np.arange(idx.nu)):
+            raise ValueError("every actuator must be a muscle with one activation state")
+        self._masked = jnp.asarray(idx.masked)
+        self._mask_u = jnp.asarray(idx.mask_u, jnp.float32)
+        self._free = jnp.asarray(idx.free_actuators)
+        self._fmax = jnp.asarray(idx.fmax, jnp.float32)
+        self.rest_u = rest.rest_u(self.scene_config, cfg.rest_control)
+        self._rest = self._rest_data()
+        self._layout = obs_layout(idx.nu, cfg.obs_time, cfg.obs_control)
+
+    # ---------------------------------------------------------------- sizes
+    @property
+    def action_size(self) -> int:
+        return int(self.index.free_actuators.size)
+
+    @property
+    def observation_size(self) -> int:
+        return int(sum(self._layout.values()))
+
+    @property
+    def dt(self) -> float:
+        return self.config.ctrl_dt
+
+    # ---------------------------------------------------------------- rest state
+    def rest_mjdata(self) -> mujoco.MjData:
+        """CPU MjData of the rest state: start pose, zero velocity, activations at the
+        excitation of the rest control state (steady state; :mod:`l2m_jax.rest`)."""
+        m, idx = self.mj_model, self.index
+        d = mujoco.MjData(m)
+        d.qpos[:] = idx.start_qpos
+        d.act[:] = control.control_map(self.rest_u)
+        d.ctrl[:] = control.control_map(self.rest_u)
+        mujoco.mj_forward(m, d)
+        return d
+
+    def _rest_data(self):
+        """The rest state as MJX data (made with ``make_data`` so that both implementations,
+        jax and warp, get the field layout they expect under ``vmap``)."""
+        cpu = self.rest_mjdata()
+        d = mjx.make_data(self.mj_model, impl=self.config.impl)
+        d = d.replace(qpos=jnp.asarray(cpu.qpos, jnp.float32), act=jnp.asarray(cpu.act, jnp.float32),
+                      ctrl=jnp.asarray(cpu.ctrl, jnp.float32))
+        return jax.jit(mjx.forward)(self.mjx_model, d)
+
+    # ---------------------------------------------------------------- tasks
+    def _sample_task(self, key, level):
+        """Target (phone frame, mm), button diameter (mm) and, for swipes, the end point."""
+        cfg = self.config
+        diff = curriculum.difficulty(self.levels, level)
+        k_w, k_x, k_y, k_dir, k_len = jax.random.split(key, 5)
+        if cfg.target.width_mm is not None:
+            width = jnp.float32(cfg.target.width_mm)
+        else:
+            width = jax.random.uniform(k_w, (), minval=diff.width_min_mm, maxval=diff.width_max_mm)
+        half = jnp.asarray(self.screen.half_mm)
+        if self.operator == "tap":
+            room = half - width / 2 - cfg.target.margin_mm
+            target = _grid_point(jnp.stack([k_x, k_y]), room, diff.grid_mm)
+            return target, width, target
+        # swipe: a direction, a length that fits, a start such that the end is on the screen
+        r = cfg.swipe.region_radius_mm
+        room = half - r - cfg.target.margin_mm
+        direction = jax.random.randint(k_dir, (), 0, 4)     # up, down, left, right
+        unit = jnp.array([[0, 1], [0, -1], [-1, 0], [1, 0]], jnp.float32)[direction]
+        extent = jnp.where(direction < 2, 2 * room[1], 2 * room[0])
+        max_len = jnp.minimum(cfg.swipe.max_length_mm, extent)
+        length = jax.random.uniform(k_len, (), minval=cfg.swipe.min_length_mm, maxval=max_len)
+        lo = -room + jnp.maximum(-unit * length, 0.0)
+        hi = room - jnp.maximum(unit * length, 0.0)
+        start = lo + jax.random.uniform(k_x, (2,)) * (hi - lo)
+        start = _snap(start, diff.grid_mm, lo, hi)
+        return start, jnp.float32(2 * r), start + unit * length
+
+    def _task_info(self, key, level):
+        target, width, end = self._sample_task(key, level)
+        return {"target_mm": target, "width_mm": width, "end_mm": end,
+                "phase": jnp.int32(0)}
+
+    # ---------------------------------------------------------------- reset / step
+    def reset(self, rng: jax.Array) -> State:
+        level = jnp.int32(self.config.curriculum.start_level)
+        return self._reset_from_rest(rng, level)
+
+    def _reset_from_rest(self, rng, level) -> State:
+        rng, k_task = jax.random.split(rng)
+        data = self._rest
+        tip = data.site_xpos[self.index.fingertip_site]
+        info = {
+            "rng": rng,
+            "u": jnp.asarray(self.rest_u),
+            "step": jnp.int32(0),
+            "level": level,
+            "contact": jnp.bool_(False),
+            "tip_pos": tip, "tip_vel": jnp.zeros(3), "tip_acc": jnp.zeros(3),
+            "errors": jnp.int32(0),
+            "fatigue": jnp.float32(0.0),
+            "truncation": jnp.float32(0.0),
+            **self._task_info(k_task, level),
+            **_zero_episode_stats(),
+        }
+        info = jax.tree_util.tree_map(jnp.asarray, info)
+        obs = self._observation(data, info, touch_state=jnp.int32(touch.NONE))
+        return State(data=data, obs=obs, reward=jnp.float32(0.0), done=jnp.float32(0.0),
+                     metrics=_zero_metrics(), info=info)
+
+    def step(self, state: State, action: jax.Array) -> State:
+        cfg, idx = self.config, self.index
+        info = state.info
+        rng, k_noise, k_reset, k_chain = jax.random.split(info["rng"], 4)
+        action = jnp.clip(action, -1.0, 1.0)
+        if cfg.noise.enabled:
+            z_sdn, z_cn = noise.draw(k_noise, action.shape)
+            action = noise.apply(action, z_sdn, z_cn, cfg.noise.k_sdn, cfg.noise.k_cn, xp=jnp)
+        delta = control.expand_action(action, self._free, idx.nu, xp=jnp)
+        u = control.integrate(info["u"], delta, self._masked, self._mask_u, xp=jnp)
+        ctrl = control.control_map(u, xp=jnp)
+        data = self._physics(state.data, ctrl)
+
+        finite = (jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel))
+                  & jnp.all(jnp.isfinite(data.act)))
+        tip = jnp.where(finite, data.site_xpos[idx.fingertip_site], info["tip_pos"])
+        vel = (tip - info["tip_pos"]) / cfg.ctrl_dt
+        acc = (vel - info["tip_vel"]) / cfg.ctrl_dt
+        jerk = (acc - info["tip_acc"]) / cfg.ctrl_dt
+        # the first steps after a (re)start have no velocity history: no jerk
+        jerk = jnp.where(info["step"] >= 2, jerk, 0.0)
+
+        diff = curriculum.difficulty(self.levels, info["level"])
+        tol = diff.tolerance_mm if cfg.target.tolerance_mm is None else cfg.target.tolerance_mm
+        t = self._touch(tip, info, tol)
+        ev = self._events(t, info, tip, tol)
+
+        # reward terms
+        goal_world = self._goal_world(info, ev["phase"])
+        bottom = tip - self.config.scene.fingertip_radius * self.screen.rot[:, 2]
+        dist = jnp.where(ev["phase"] == 1,
+                         jnp.linalg.norm(t.raw_mm - info["end_mm"]) / 1000.0,
+                         jnp.linalg.norm(bottom - goal_world))
+        act_free = data.act[self._free]
+        raw = reward.terms(dist, act_free, ev["wrong_contact"], jerk, cfg.reward)
+        shaping, weighted, worst = reward.combine(raw, diff.stage, self.weights, self.scale)
+        steps_left = (self.n_steps - (info["step"] + 1)).astype(jnp.float32)
+        early_fail = ev["oob"] | ev["swipe_broken"] | ~finite
+        terminal = cfg.reward.terminal * (ev["success"].astype(jnp.float32)
+                                          - (ev["failure"] | ~finite).astype(jnp.float32))
+        r = shaping + terminal - jnp.where(early_fail, worst * steps_left, 0.0)
+        r = jnp.where(jnp.isfinite(r), r, -cfg.reward.terminal)
+        done = ev["success"] | ev["failure"] | ~finite
+
+        fatigue = info["fatigue"] + cfg.ctrl_dt * _effort_rate(data.actuator_force[self._free],
+                                                               self._fmax[self._free])
+        fatigue = jnp.where(jnp.isfinite(fatigue), fatigue, 0.0)
+        new_info = {
+            **info, "rng": rng, "u": u, "step": info["step"] + 1, "contact": t.in_contact,
+            "tip_pos": tip, "tip_vel": vel, "tip_acc": acc, "errors": ev["errors"],
+            "fatigue": fatigue, "phase": ev["phase"],
+        }
+        new_info = _episode_stats(new_info, done, ev, r, finite)
+        metrics = {
+            **{f"reward/{k}": v for k, v in weighted.items()},
+            **{f"term/{k}": v for k, v in raw.items()},
+            "reward/terminal": terminal, "success": ev["success"].astype(jnp.float32),
+            "timeout": ev["timeout"].astype(jnp.float32), "oob": ev["oob"].astype(jnp.float32),
+            "wrong_touch": ev["wrong_down"].astype(jnp.float32),
+            "nonfinite": (~finite).astype(jnp.float32),
+            "stage": diff.stage.astype(jnp.float32), "level": info["level"].astype(jnp.float32),
+            "distance": dist,
+        }
+        data = jax.tree_util.tree_map(lambda new, old: jnp.where(finite, new, old),
+                                      data, self._rest)
+        stepped = State(data=data, obs=jnp.zeros_like(state.obs), reward=r,
+                        done=done.astype(jnp.float32), metrics=metrics, info=new_info)
+        stepped = stepped.replace(obs=self._observation(data, new_info, t.state))
+        return self._maybe_restart(stepped, done, ev["success"] & finite, k_reset, k_chain)
+
+    # ---------------------------------------------------------------- pieces
+    def _physics(self, data, ctrl):
+        data = data.replace(ctrl=ctrl)
+
+        def body(d, _):
+            return mjx.step(self.mjx_model, d), None
+
+        data, _ = jax.lax.scan(body, data, None, length=self.n_substeps)
+        return data
+
+    def _touch(self, tip, info, tol):
+        radius = info["width_mm"] / 2 + tol
+        return touch.sense(tip, self.config.scene.fingertip_radius, self.screen, info["contact"],
+                           info["target_mm"], radius, self.config.touch_threshold_mm, xp=jnp)
+
+    def _events(self, t: touch.Touch, info, tip, tol):
+        """Task events from the touch reading: success, failure, wrong contact, phase."""
+        step = info["step"] + 1
+        timeout = step >= self.n_steps
+        p = touch.to_phone(tip, self.screen, jnp)
+        oob = jnp.any(jnp.abs(p) > jnp.asarray(self.config.bounds))
+        wrong_down = t.down & (t.state == touch.ELSEWHERE)
+        if self.operator == "tap":
+            success = t.down & (t.state == touch.ON_TARGET)
+            phase = info["phase"]
+            broken = jnp.bool_(False)
+            wrong_contact = t.state == touch.ELSEWHERE
+        else:
+            r = info["width_mm"] / 2 + tol
+            starts = (info["phase"] == 0) & t.down & (t.state == touch.ON_TARGET)
+            phase = jnp.where(starts, 1, info["phase"])
+            swiping = phase == 1
+            broken = swiping & ~t.in_contact
+            at_end = jnp.linalg.norm(t.point_mm - info["end_mm"]) <= r
+            success = swiping & t.in_contact & at_end
+            wrong_contact = jnp.bool_(False)
+            wrong_down = t.down & (t.state == touch.ELSEWHERE) & (info["phase"] == 0)
+        success = success & ~oob
+        failure = ~success & (timeout | oob | broken)
+        return {"success": success, "failure": failure, "timeout": timeout & ~success,
+                "oob": oob, "swipe_broken": broken, "wrong_contact": wrong_contact,
+                "wrong_down": wrong_down, "errors": info["errors"] + wrong_down.astype(jnp.int32),
+                "phase": phase}
+
+    def _goal_world(self, info, phase):
+        goal_mm = jnp.where(phase == 1, info["end_mm"], info["target_mm"])
+        return self._phone_mm_to_world(goal_mm)
+
+    def _phone_mm_to_world(self, p_mm):
+        p = jnp.concatenate([p_mm / 1000.0, jnp.zeros(1)])
+        return touch.to_world(p, self.screen, jnp)
+
+    def _observation(self, data, info, touch_state):
+        parts = {
+            "activation": data.act,
+            "tip_pos": normalise_pos(info["tip_pos"]),
+            "tip_vel": jnp.clip(info["tip_vel"], -5.0, 5.0),
+            "goal_pos": normalise_pos(self._goal_world(info, info["phase"])),
+            "next_goal_pos": normalise_pos(self._phone_mm_to_world(info["end_mm"])),
+            "distance": jnp.linalg.norm(info["tip_pos"] - self._goal_world(info, info["phase"]))[None] / 0.25,
+            "width": info["width_mm"][None] / 20.0,
+            "contact": jax.nn.one_hot(touch_state, 3),
+            "fatigue": jnp.tanh(info["fatigue"])[None],
+            "operator": jnp.float32([TAP if self.operator == "tap" else SWIPE]),
+        }
+        if self.config.obs_time:
+            parts["time"] = (info["step"].astype(jnp.float32) / self.n_steps)[None]
+        if self.config.obs_control:
+            parts["control"] = info["u"]
+        obs = jnp.concatenate([jnp.ravel(parts[k]).astype(jnp.float32) for k in self._layout])
+        return jnp.where(jnp.isfinite(obs), obs, 0.0)
+
+    def _maybe_restart(self, state: State, done, success, k_reset, k_chain) -> State:
+        """Start the next episode inside ``step`` where this one ended."""
+        info = state.info
+        fresh = self._reset_from_rest(k_reset, info["level"])
+        chain = success & (jax.random.uniform(k_chain) < self.config.chain_prob)
+        # chained: keep the body and its control state, draw a new task
+        task = self._task_info(k_chain, info["level"])
+        chained_info = {**info, **task, "step": jnp.int32(0), "errors": jnp.int32(0),
+                        "fatigue": jnp.float32(0.0), "tip_acc": jnp.zeros(3)}
+        chained = state.replace(info=chained_info)
+        chained = chained.replace(obs=self._observation(state.data, chained_info,
+                                                        jnp.where(info["contact"], touch.ELSEWHERE,
+                                                                  touch.NONE)))
+        restarted = _tree_where(chain, chained, fresh)
+        # keep this step's reward/done/metrics and the episode statistics
+        keep = {k: info[k] for k in _EPISODE_STAT_KEYS}
+        restarted = restarted.replace(
+            reward=state.reward, done=state.done, metrics=state.metrics,
+            info={**restarted.info, **keep, "rng": info["rng"]})
+        return _tree_where(done, restarted, state)
+
+
+# ------------------------------------------------------------------------ helpers
+_EPISODE_STAT_KEYS = ("ep_done", "ep_success", "ep_length", "ep_errors", "ep_return",
+                      "ep_return_acc", "ep_nonfinite", "ep_timeout")
+
+
+def _zero_episode_stats() -> dict:
+    return {"ep_done": jnp.float32(0.0), "ep_success": jnp.float32(0.0),
+            "ep_length": jnp.float32(0.0), "ep_errors": jnp.float32(0.0),
+            "ep_return": jnp.float32(0.0), "ep_return_acc": jnp.float32(0.0),
+            "ep_nonfinite": jnp.float32(0.0), "ep_timeout": jnp.float32(0.0)}
+
+
+def _episode_stats(info, done, ev, r, finite) -> dict:
+    """Per-episode statistics written on the step an episode ends (read by the trainer)."""
+    acc = info["ep_return_acc"] + r
+    return {**info,
+            "ep_done": done.astype(jnp.float32),
+            "ep_success": jnp.where(done, ev["success"].astype(jnp.float32), 0.0),
+            "ep_length": jnp.where(done, info["step"].astype(jnp.float32), 0.0),
+            "ep_errors": jnp.where(done, ev["errors"].astype(jnp.float32), 0.0),
+            "ep_return": jnp.where(done, acc, 0.0),
+            "ep_return_acc": jnp.where(done, 0.0, acc),
+            "ep_nonfinite": (~finite).astype(jnp.float32),
+            "ep_timeout": jnp.where(done, ev["timeout"].astype(jnp.float32), 0.0)}
+
+
+def _zero_metrics() -> dict:
+    z = jnp.float32(0.0)
+    m = {f"reward/{k}": z for k in reward.TERMS}
+    m.update({f"term/{k}": z for k in reward.TERMS})
+    m.update({k: z for k in ("reward/terminal", "success", "timeout", "oob", "wrong_touch",
+                             "nonfinite", "stage", "level", "distance")})
+    return m
+
+
+def _tree_where(cond, a, b):
+    return jax.tree_util.tree_map(lambda x, y: jnp.where(cond, x, y), a, b)
+
+
+def _grid_point(keys, room, grid_mm):
+    """A uniformly drawn point of the grid of pitch ``grid_mm`` centred on the screen, within
+    ``[-room, room]`` (a grid coarser than the room collapses to the centre)."""
+    n = jnp.floor(2 * room / grid_mm) + 1
+    i = jnp.floor(jax.vmap(lambda k: jax.random.uniform(k))(keys) * n)
+    return (i - (n - 1) / 2) * grid_mm
+
+
+def _snap(p, grid_mm, lo, hi):
+    return jnp.clip(jnp.round(p / grid_mm) * grid_mm, lo, hi)
+
+
+def _effort_rate(force, fmax):
+    """Consumed-endurance rate (%/s) of the most-loaded muscle (see :mod:`l2m_jax.effort`)."""
+    f = 100.0 * jnp.abs(force) / fmax
+    e = 1236.5 / jnp.power(jnp.maximum(f - 15.0, 1e-6), 0.618) - 72.5
+    rate = jnp.where(f > 15.0, 100.0 / jnp.maximum(e, 1e-3), 0.0)
+    return jnp.max(rate)

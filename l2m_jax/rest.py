@@ -1,0 +1,64 @@
+"""The rest state: the start pose, and the muscle control that holds it.
+
+The reference resets the relative control state to ``u = 0`` (excitation 0.076) for every
+driven muscle. In that state the start pose is far from equilibrium: the masked hand muscles
+(excitation 0.8) and gravity swing the fingertip ~8 cm in the first 100 ms, and every episode
+starts with a fall the policy must first learn to catch. ``rest_control="hold"`` (our default,
+see docs/training.md) instead starts from the activations that best hold the start pose still:
+a static optimisation, solved once per scene, minimising the joint accelerations of the arm
+(hand joints excluded: they rest against their limits) with a small activation penalty.
+``rest_control="zero"`` gives the reference behaviour.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import mujoco
+import numpy as np
+from scipy.optimize import least_squares
+
+from l2m_jax import control, scene
+
+ACT_BOUNDS = (0.001, 0.92)      # the control map reaches (0.0006, 0.924)
+
+
+@functools.lru_cache(maxsize=8)
+def _hold(cfg: scene.SceneConfig) -> np.ndarray:
+    model = scene.mjx_model(cfg)
+    idx = scene.scene_index(model)
+    d = mujoco.MjData(model)
+    hand = set()
+    for n in scene.HAND_JOINTS:
+        for cand in (n, n + "_r"):
+            j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, cand)
+            if j >= 0:
+                hand.add(int(model.jnt_dofadr[j]))
+    arm = np.array([i for i in range(model.nv) if i not in hand])
+    act0 = control.control_map(control.initial_u(idx.masked, idx.mask_u))
+    free = idx.free_actuators
+
+    def residual(x):
+        act = act0.copy()
+        act[free] = x
+        d.qpos[:] = idx.start_qpos
+        d.qvel[:] = 0.0
+        d.act[:] = act
+        mujoco.mj_forward(model, d)
+        return np.concatenate([d.qacc[arm] / 10.0, 0.05 * x])
+
+    sol = least_squares(residual, act0[free], bounds=ACT_BOUNDS, diff_step=1e-3, max_nfev=200)
+    act = act0.copy()
+    act[free] = sol.x
+    return act
+
+
+def rest_u(cfg: scene.SceneConfig, mode: str = "hold") -> np.ndarray:
+    """Relative control state at rest (one value per actuator; masked muscles at their value)."""
+    idx = scene.scene_index(scene.mjx_model(cfg))
+    if mode == "zero":
+        return control.initial_u(idx.masked, idx.mask_u).astype(np.float32)
+    if mode != "hold":
+        raise ValueError(f"rest_control must be 'hold' or 'zero', not {mode!r}")
+    u = control.inverse_control_map(np.clip(_hold(cfg), *ACT_BOUNDS))
+    return np.where(idx.masked, idx.mask_u, u).astype(np.float32)

@@ -1,0 +1,65 @@
+"""The paper's reward as named terms (paper Sec. 4.2-4.3; REFERENCE.md "Reward").
+
+Shaping terms, each bounded in [-1, 0]:
+
+* ``distance``   -- fingertip to goal, ``-min(d / dist_scale, 1)``
+* ``activation`` -- mean squared activation of the policy-driven muscles
+* ``wrong_contact`` -- -1 while the finger touches the screen off the target (taps only)
+* ``jerk``       -- fingertip jerk from the trajectory (third difference), ``-min(|j| / jerk_scale, 1)``
+
+The weighted sum enters per step as ``scale * sum_i w_i r_i`` with
+``scale = shaping_budget / (T * sum_i w_i)``, so that an episode's shaping can never exceed
+``shaping_budget`` (< 1000) in magnitude: the terminal reward (+1000 success, -1000 failure or
+timeout) dominates every return, as the paper requires. Terms enter by curriculum stage:
+stage 1 distance; stage 2 + wrong contact; stage 3 + activation + jerk. Tap styles differ only
+in the wrong-contact weight (fast 10, normal 20, accurate 30).
+
+One change from the paper, documented in docs/training.md: an episode that ends in failure
+*before* the time limit (out of bounds, a broken swipe, non-finite physics) is also charged the
+worst-case shaping of the steps it skipped, so ending early is never a way to escape penalties.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+TERMS = ("distance", "activation", "wrong_contact", "jerk")
+STAGE_OF_TERM = {"distance": 1, "wrong_contact": 2, "activation": 3, "jerk": 3}
+STYLE_ERROR_WEIGHT = {"fast": 10.0, "normal": 20.0, "accurate": 30.0}
+
+
+def weights(cfg, operator: str) -> dict:
+    """Weights of the shaping terms for an operator and the config's style."""
+    w = {"distance": cfg.w_distance, "activation": cfg.w_activation, "jerk": cfg.w_jerk,
+         "wrong_contact": 0.0}
+    if operator == "tap":
+        w["wrong_contact"] = (cfg.w_error if cfg.w_error is not None
+                              else STYLE_ERROR_WEIGHT[cfg.style])
+    return w
+
+
+def shaping_scale(cfg, operator: str, n_steps: int) -> float:
+    return cfg.shaping_budget / (n_steps * sum(weights(cfg, operator).values()))
+
+
+def terms(dist, activation, wrong_contact, jerk, cfg) -> dict:
+    """Raw shaping terms, each in [-1, 0]."""
+    return {
+        "distance": -jnp.clip(dist / cfg.dist_scale, 0.0, 1.0),
+        "activation": -jnp.clip(jnp.mean(jnp.square(activation), axis=-1), 0.0, 1.0),
+        "wrong_contact": -wrong_contact.astype(jnp.float32),
+        "jerk": -jnp.clip(jnp.linalg.norm(jerk, axis=-1) / cfg.jerk_scale, 0.0, 1.0),
+    }
+
+
+def active(stage) -> dict:
+    """Which terms count at a curriculum stage (1, 2, 3), as floats."""
+    return {k: (stage >= s).astype(jnp.float32) for k, s in STAGE_OF_TERM.items()}
+
+
+def combine(raw: dict, stage, w: dict, scale: float):
+    """Per-step shaping reward and the weighted terms (for metrics)."""
+    on = active(stage)
+    weighted = {k: scale * w[k] * on[k] * raw[k] for k in TERMS}
+    worst = scale * sum(w[k] * on[k] for k in TERMS)   # magnitude of the worst possible step
+    return sum(weighted.values()), weighted, worst

@@ -1,0 +1,381 @@
+"""PPO on the MJX touch environment, built from Brax's PPO modules, readable top to bottom.
+
+We use Brax's own pieces -- ``brax.training.agents.ppo.networks`` (policy and value MLPs),
+``brax.training.agents.ppo.losses.compute_ppo_loss`` (clipped PPO + GAE), ``acting.generate_unroll``
+(rollouts), ``acme.running_statistics`` (observation normalisation) -- and write the outer loop
+ourselves, because the Log2Motion training needs three things ``brax...ppo.train`` cannot do:
+
+1. the curriculum: between iterations the switch rule (:func:`l2m_jax.curriculum.advance`)
+   reads the success rate over a window and writes the new level into the environment state
+   (data, not code: nothing retraces);
+2. exact resumption: the whole training state (parameters, Adam moments, normaliser, step count,
+   curriculum level and window, PRNG key) is checkpointed with orbax every few minutes, so a
+   run cut off on the GPU host continues where it stopped;
+3. the progress a researcher needs: steps/s, success rate, errors per success, movement time and
+   stage, printed and written as CSV (and TensorBoard scalars when tensorboardX is installed).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from brax.training import acting, gradients
+from brax.training.acme import running_statistics, specs
+from brax.training.agents.ppo import losses as ppo_losses
+from brax.training.agents.ppo import networks as ppo_networks
+from flax import linen, struct
+from ml_collections import config_dict
+
+from l2m_jax import curriculum
+from l2m_jax.train import checkpoint as ckpt
+
+
+def default_config() -> config_dict.ConfigDict:
+    """PPO hyper-parameters (GPU-sized; tests and CPU runs shrink ``num_envs`` and friends)."""
+    c = config_dict.ConfigDict()
+    c.num_envs = 4096
+    c.unroll_length = 20
+    c.batch_size = 512               # transitions x unroll per minibatch
+    c.num_minibatches = 8            # batch_size * num_minibatches must be a multiple of num_envs
+    c.num_updates_per_batch = 4
+    c.learning_rate = 3e-4
+    c.min_learning_rate = 3e-5       # linear decay to this over total_steps
+    c.entropy_cost = 1e-3
+    c.discounting = 0.99
+    c.gae_lambda = 0.95
+    c.clipping_epsilon = 0.2
+    c.reward_scaling = 1e-3          # returns are O(1000): keep values O(1)
+    c.max_grad_norm = 1.0
+    c.normalize_observations = True
+    c.policy_hidden = (256, 256)
+    c.value_hidden = (256, 256)
+    c.init_noise_std = 0.5
+    c.total_steps = 50_000_000
+    c.seed = 0
+    c.iterations_per_call = 1        # training iterations fused in one jitted call
+    c.log_every_s = 20.0
+    c.checkpoint_every_s = 180.0
+    c.curriculum_window = 4096       # episodes over which the switch rule reads success
+    return c
+
+
+@struct.dataclass
+class TrainState:
+    params: ppo_losses.PPONetworkParams
+    opt_state: Any
+    normalizer: running_statistics.RunningStatisticsState
+    iteration: jax.Array          # training iterations done (env steps = iteration * steps_per_iter)
+    key: jax.Array
+
+
+class VmapEnv:
+    """The environment vmapped over a leading batch axis (what Brax's acting code expects)."""
+
+    def __init__(self, env):
+        self.env = env
+        self.reset = jax.vmap(env.reset)
+        self.step = jax.vmap(env.step)
+
+
+def make_networks(obs_size: int, act_size: int, cfg) -> ppo_networks.PPONetworks:
+    normalize = (running_statistics.normalize if cfg.normalize_observations
+                 else (lambda x, y: x))
+    return ppo_networks.make_ppo_networks(
+        obs_size, act_size, preprocess_observations_fn=normalize,
+        policy_hidden_layer_sizes=tuple(cfg.policy_hidden),
+        value_hidden_layer_sizes=tuple(cfg.value_hidden),
+        activation=linen.swish, init_noise_std=cfg.init_noise_std)
+
+
+def _optimizer(cfg, total_updates: int):
+    schedule = optax.linear_schedule(cfg.learning_rate, cfg.min_learning_rate,
+                                     max(total_updates, 1))
+    return optax.chain(optax.clip_by_global_norm(cfg.max_grad_norm),
+                       optax.adam(learning_rate=schedule))
+
+
+@dataclasses.dataclass
+class Trainer:
+    """Holds the jitted pieces for one (environment, config) pair."""
+
+    env: Any
+    cfg: config_dict.ConfigDict
+    trace_count: int = 0           # how many times the training step was traced (tests)
+
+    def __post_init__(self):
+        cfg = self.cfg
+        if (cfg.batch_size * cfg.num_minibatches) % cfg.num_envs:
+            raise ValueError("batch_size * num_minibatches must be a multiple of num_envs")
+        self.unrolls_per_iter = cfg.batch_size * cfg.num_minibatches // cfg.num_envs
+        self.steps_per_iter = cfg.batch_size * cfg.num_minibatches * cfg.unroll_length
+        total_iters = int(np.ceil(cfg.total_steps / self.steps_per_iter))
+        self.networks = make_networks(self.env.observation_size, self.env.action_size, cfg)
+        self.make_policy = ppo_networks.make_inference_fn(self.networks)
+        self.optimizer = _optimizer(cfg, total_iters * cfg.num_updates_per_batch
+                                    * cfg.num_minibatches)
+        loss_fn = functools.partial(
+            ppo_losses.compute_ppo_loss, ppo_network=self.networks,
+            entropy_cost=cfg.entropy_cost, discounting=cfg.discounting,
+            reward_scaling=cfg.reward_scaling, gae_lambda=cfg.gae_lambda,
+            clipping_epsilon=cfg.clipping_epsilon, normalize_advantage=True)
+        self._loss_and_grad = gradients.loss_and_pgrad(loss_fn, pmap_axis_name=None, has_aux=True)
+        self.batched = VmapEnv(self.env)
+        self.reset_fn = jax.jit(self.batched.reset)
+        self.train_fn = jax.jit(self._train_iterations, donate_argnums=(0, 1))
+
+    # --------------------------------------------------------------- state
+    def init_state(self, seed: int) -> TrainState:
+        key = jax.random.PRNGKey(seed)
+        key, k_pol, k_val = jax.random.split(key, 3)
+        params = ppo_losses.PPONetworkParams(policy=self.networks.policy_network.init(k_pol),
+                                             value=self.networks.value_network.init(k_val))
+        obs_spec = specs.Array((self.env.observation_size,), jnp.dtype("float32"))
+        return TrainState(params=params, opt_state=self.optimizer.init(params),
+                          normalizer=running_statistics.init_state(obs_spec),
+                          iteration=jnp.zeros((), jnp.int32), key=key)
+
+    def reset_envs(self, key, level: int):
+        state = self.reset_fn(jax.random.split(key, self.cfg.num_envs))
+        return set_level(state, level)
+
+    # --------------------------------------------------------------- one iteration
+    def _sgd(self, carry, _, data, normalizer):
+        opt_state, params, key = carry
+        key, k_perm, k_mb = jax.random.split(key, 3)
+        n_mb = self.cfg.num_minibatches
+
+        def shuffle(x):
+            x = jax.random.permutation(k_perm, x)
+            return x.reshape((n_mb, -1) + x.shape[1:])
+
+        def minibatch(c, mb):
+            opt_state, params, key = c
+            key, k_loss = jax.random.split(key)
+            (_, metrics), grads = self._loss_and_grad(params, normalizer, mb, k_loss)
+            updates, opt_state = self.optimizer.update(grads, opt_state, params)
+            return (opt_state, optax.apply_updates(params, updates), key), metrics
+
+        (opt_state, params, _), metrics = jax.lax.scan(
+            minibatch, (opt_state, params, k_mb), jax.tree_util.tree_map(shuffle, data))
+        return (opt_state, params, key), metrics
+
+    def _iteration(self, carry, _):
+        ts, env_state = carry
+        key, k_unroll, k_sgd = jax.random.split(ts.key, 3)
+        policy = self.make_policy((ts.normalizer, ts.params.policy))
+        extra = ("truncation", "ep_done", "ep_success", "ep_errors", "ep_length",
+                 "ep_return", "ep_nonfinite", "ep_timeout")
+
+        def unroll(c, _):
+            s, k = c
+            k, k_next = jax.random.split(k)
+            s, data = acting.generate_unroll(self.batched, s, policy, k, self.cfg.unroll_length,
+                                             extra_fields=extra)
+            return (s, k_next), data
+
+        (env_state, _), data = jax.lax.scan(unroll, (env_state, k_unroll), None,
+                                            length=self.unrolls_per_iter)
+        # [U, T, E, ...] -> [U*E, T, ...]
+        data = jax.tree_util.tree_map(lambda x: jnp.swapaxes(x, 1, 2), data)
+        data = jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[2:]), data)
+        normalizer = running_statistics.update(ts.normalizer, data.observation)
+        (opt_state, params, _), loss_metrics = jax.lax.scan(
+            functools.partial(self._sgd, data=data, normalizer=normalizer),
+            (ts.opt_state, ts.params, k_sgd), None, length=self.cfg.num_updates_per_batch)
+        ex = data.extras["state_extras"]
+        done = ex["ep_done"]
+        succ = ex["ep_success"]
+        stats = {
+            "episodes": done.sum(), "successes": succ.sum(),
+            "errors": ex["ep_errors"].sum(), "length_success": (ex["ep_length"] * succ).sum(),
+            "return": ex["ep_return"].sum(), "nonfinite": ex["ep_nonfinite"].sum(),
+            "timeouts": ex["ep_timeout"].sum(),
+            "reward_per_step": data.reward.mean(),
+        }
+        metrics = jax.tree_util.tree_map(jnp.mean, loss_metrics)
+        ts = ts.replace(params=params, opt_state=opt_state, normalizer=normalizer, key=key,
+                        iteration=ts.iteration + 1)
+        return (ts, env_state), {**stats, **metrics}
+
+    def _train_iterations(self, ts: TrainState, env_state):
+        self.trace_count += 1
+        (ts, env_state), out = jax.lax.scan(self._iteration, (ts, env_state), None,
+                                            length=self.cfg.iterations_per_call)
+        sums = {k: v.sum() for k, v in out.items() if k in
+                ("episodes", "successes", "errors", "length_success", "return", "nonfinite",
+                 "timeouts")}
+        means = {k: v.mean() for k, v in out.items() if k not in sums}
+        return ts, env_state, {**sums, **means}
+
+    def policy_params(self, ts: TrainState):
+        return (ts.normalizer, ts.params.policy)
+
+
+def set_level(env_state, level: int):
+    """Write the curriculum level into a batched environment state (no retrace: same shape)."""
+    info = dict(env_state.info)
+    info["level"] = jnp.full_like(info["level"], level)
+    return env_state.replace(info=info)
+
+
+@dataclasses.dataclass
+class Curriculum:
+    """Host-side window of (successes, episodes) and the current level."""
+
+    level: int
+    n_levels: int
+    threshold: float
+    min_episodes: int
+    window: int
+    history: list = dataclasses.field(default_factory=list)
+
+    def update(self, successes: float, episodes: float) -> bool:
+        self.history.append((float(successes), float(episodes)))
+        while len(self.history) > 1 and sum(n for _, n in self.history[1:]) >= self.window:
+            self.history.pop(0)
+        s = sum(x for x, _ in self.history)
+        n = sum(x for _, x in self.history)
+        new, moved = curriculum.advance(self.level, s, n, self.n_levels, self.threshold,
+                                        self.min_episodes)
+        if bool(moved):
+            self.level = int(new)
+            self.history = []
+        return bool(moved)
+
+    def rate(self) -> float:
+        n = sum(x for _, x in self.history)
+        return sum(x for x, _ in self.history) / n if n else float("nan")
+
+
+def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool = False,
+          init_params=None, progress: Callable[[dict], None] | None = None,
+          max_seconds: float | None = None, on_checkpoint: Callable | None = None) -> dict:
+    """Train PPO on ``env``; checkpoints, logs and the exported policy go to ``run_dir``.
+
+    Args:
+      resume: continue from the latest checkpoint in ``run_dir`` (exactly: same state, same
+        counters; the environments restart from fresh episodes).
+      init_params: ``(normalizer, policy, value)`` to start from (fine-tuning, ``--init``).
+      max_seconds: stop (after checkpointing) when this much wall time has passed -- for
+        GPU runs that may be cut off.
+      on_checkpoint: called as ``on_checkpoint(trainer, train_state, summary)`` after each save.
+    Returns a summary dict.
+    """
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    trainer = Trainer(env, cfg)
+    env_cfg = env.config
+    cur = Curriculum(level=int(env_cfg.curriculum.start_level), n_levels=len(env.levels),
+                     threshold=float(env_cfg.curriculum.threshold),
+                     min_episodes=int(env_cfg.curriculum.min_episodes),
+                     window=int(cfg.curriculum_window))
+    ts = trainer.init_state(cfg.seed)
+    iterations, wall_before = 0, 0.0
+    manager = ckpt.manager(run_dir / "checkpoints")
+    if resume:
+        restored = ckpt.restore(manager, ts)
+        if restored is None:
+            raise FileNotFoundError(f"--resume: no checkpoint in {run_dir / 'checkpoints'}")
+        ts, meta = restored
+        cur.level, cur.history = int(meta["level"]), [tuple(h) for h in meta["history"]]
+        iterations, wall_before = int(meta["iterations"]), float(meta["wall_time"])
+    elif init_params is not None:
+        normalizer, policy, value = init_params
+        ts = ts.replace(normalizer=normalizer,
+                        params=ts.params.replace(policy=policy, value=value))
+    ts = ts.replace(iteration=jnp.asarray(iterations, jnp.int32))
+
+    key_env = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), 1_000_003 + iterations)
+    env_state = trainer.reset_envs(key_env, cur.level)
+    log = ckpt.MetricsLog(run_dir)
+    t0 = time.time()
+    last_log = last_ckpt = t0
+    total_iters = int(np.ceil(cfg.total_steps / trainer.steps_per_iter))
+    window = _Window()
+    summary = {}
+
+    def save(final=False):
+        nonlocal last_ckpt
+        meta = {"level": cur.level, "history": cur.history, "iterations": iterations,
+                "env_steps": iterations * trainer.steps_per_iter,
+                "wall_time": wall_before + time.time() - t0}
+        ckpt.save(manager, iterations, ts, meta)
+        last_ckpt = time.time()
+        if on_checkpoint is not None:
+            on_checkpoint(trainer, ts, {**summary, **meta, "final": final})
+
+    while iterations < total_iters:
+        ts, env_state, m = trainer.train_fn(ts, env_state)
+        m = jax.device_get(m)
+        iterations += cfg.iterations_per_call
+        moved = cur.update(m["successes"], m["episodes"])
+        if moved:
+            env_state = set_level(env_state, cur.level)
+        window.add(m, cfg.iterations_per_call * trainer.steps_per_iter)
+        now = time.time()
+        elapsed = wall_before + now - t0
+        steps = iterations * trainer.steps_per_iter
+        if now - last_log >= cfg.log_every_s or moved or iterations >= total_iters:
+            summary = window.summary(steps, elapsed, cur, env.dt,
+                                     env_cfg.curriculum.levels)
+            summary.update({k: float(m[k]) for k in m if k.startswith("loss") or k in
+                            ("policy_loss", "v_loss", "entropy_loss", "kl_mean")})
+            log.write(summary)
+            if progress is not None:
+                progress(summary)
+            window = _Window()
+            last_log = now
+        if now - last_ckpt >= cfg.checkpoint_every_s:
+            save()
+        if max_seconds is not None and now - t0 >= max_seconds:
+            break
+    save(final=True)
+    manager.wait_until_finished()
+    log.close()
+    return {**summary, "iterations": iterations, "level": cur.level,
+            "env_steps": iterations * trainer.steps_per_iter, "trainer": trainer,
+            "train_state": ts, "finished": iterations >= total_iters}
+
+
+class _Window:
+    """Sums of the per-iteration statistics between two log lines."""
+
+    def __init__(self):
+        self.s = {}
+        self.n = 0
+        self.steps = 0
+        self.t0 = time.time()
+
+    def add(self, m, steps):
+        for k, v in m.items():
+            self.s[k] = self.s.get(k, 0.0) + float(v)
+        self.n += 1
+        self.steps += steps
+
+    def summary(self, steps, elapsed, cur: Curriculum, dt, levels) -> dict:
+        s, n = self.s, max(self.n, 1)
+        eps = s.get("episodes", 0.0)
+        succ = s.get("successes", 0.0)
+        row = levels[min(cur.level, len(levels) - 1)]
+        return {
+            "env_steps": int(steps), "wall_time": round(elapsed, 2),
+            "steps_per_s": round(self.steps / max(time.time() - self.t0, 1e-9), 1),
+            "episodes": int(eps), "success_rate": succ / eps if eps else float("nan"),
+            "errors_per_success": s.get("errors", 0.0) / succ if succ else float("nan"),
+            "movement_time_s": s.get("length_success", 0.0) * dt / succ if succ else float("nan"),
+            "timeout_rate": s.get("timeouts", 0.0) / eps if eps else float("nan"),
+            "nonfinite": int(s.get("nonfinite", 0.0)),
+            "mean_return": s.get("return", 0.0) / eps if eps else float("nan"),
+            "reward_per_step": s.get("reward_per_step", 0.0) / n,
+            "level": cur.level, "stage": int(row[0]), "tolerance_mm": float(row[1]),
+            "window_success": cur.rate(),
+        }

@@ -1,0 +1,176 @@
+"""Command-line training runs: ``python -m experiments.train_tap`` / ``train_swipe``.
+
+Builds the environment and PPO configs from defaults, the operator's options and ``--set``
+overrides, trains with :func:`l2m_jax.train.ppo.train`, and keeps ``<run_dir>/policy.npz``
+(the exported policy, :mod:`l2m_jax.policy`) current at every checkpoint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+OVERRIDE_HELP = ("override a config entry, e.g. --set env.reward.w_jerk=2 --set ppo.learning_rate=1e-4 "
+                 "(values are parsed as JSON where possible); repeatable")
+
+
+def parser(operator: str) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=f"python -m experiments.train_{operator}",
+        description=f"Train the {operator} motor operator with Brax PPO on MJX.")
+    if operator == "tap":
+        p.add_argument("--style", choices=("fast", "normal", "accurate"), default="normal",
+                       help="tap style: the wrong-contact weight 10 / 20 / 30 (default normal)")
+    p.add_argument("--posture", choices=("flat", "handheld"), default="flat",
+                   help="phone flat on the table, or handheld (tilted 33 degrees)")
+    p.add_argument("--hand", choices=("full", "locked"), default="full",
+                   help="full 63-muscle arm, or hand joints locked in the pointing posture")
+    p.add_argument("--run-dir", type=Path, default=None,
+                   help="where checkpoints, metrics.csv and policy.npz go (default runs/<name>)")
+    p.add_argument("--init", type=Path, default=None,
+                   help="start from this run's latest checkpoint (a run dir) to fine-tune")
+    p.add_argument("--resume", action="store_true", help="continue the run in --run-dir")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--num-envs", type=int, default=None, help="parallel environments")
+    p.add_argument("--total-steps", type=float, default=None, help="environment steps in all")
+    p.add_argument("--max-minutes", type=float, default=None,
+                   help="stop (with a checkpoint) after this many minutes of wall time")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=OVERRIDE_HELP)
+    p.add_argument("--cpu-small", action="store_true",
+                   help="a CPU-sized configuration (16 envs) for smoke tests")
+    return p
+
+
+def _parse_value(text: str):
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def apply_overrides(env_cfg, ppo_cfg, items) -> None:
+    for item in items:
+        if "=" not in item:
+            raise SystemExit(f"--set {item!r}: expected KEY=VALUE")
+        key, value = item.split("=", 1)
+        root, _, rest = key.partition(".")
+        target = {"env": env_cfg, "ppo": ppo_cfg}.get(root)
+        if target is None or not rest:
+            raise SystemExit(f"--set {key}: keys start with 'env.' or 'ppo.'")
+        *path, leaf = rest.split(".")
+        node = target
+        for part in path:
+            if part not in node:
+                raise SystemExit(f"--set {key}: no entry {part!r}")
+            node = node[part]
+        if leaf not in node:
+            raise SystemExit(f"--set {key}: no entry {leaf!r} (known: {sorted(node.keys())})")
+        v = _parse_value(value)
+        if isinstance(v, list):
+            v = tuple(tuple(x) if isinstance(x, list) else x for x in v)
+        node[leaf] = v
+
+
+def configs(operator: str, args):
+    from l2m_jax import env as env_lib
+    from l2m_jax.train import ppo
+
+    env_cfg = env_lib.default_config()
+    env_cfg.operator = operator
+    env_cfg.scene.posture = args.posture
+    env_cfg.scene.hand = args.hand
+    if operator == "tap":
+        env_cfg.reward.style = args.style
+    ppo_cfg = ppo.default_config()
+    if args.cpu_small:
+        ppo_cfg.update(dict(num_envs=16, batch_size=16, num_minibatches=2, unroll_length=10,
+                            num_updates_per_batch=2, policy_hidden=(64, 64),
+                            value_hidden=(64, 64), log_every_s=0.0, curriculum_window=64))
+        env_cfg.curriculum.min_episodes = 16
+    ppo_cfg.seed = args.seed
+    if args.num_envs is not None:
+        ppo_cfg.num_envs = args.num_envs
+    if args.total_steps is not None:
+        ppo_cfg.total_steps = int(args.total_steps)
+    apply_overrides(env_cfg, ppo_cfg, args.set)
+    return env_cfg, ppo_cfg
+
+
+def _progress(row: dict) -> None:
+    print(f"[{row['wall_time']:8.1f}s] steps {row['env_steps']:>12,d}  "
+          f"{row['steps_per_s']:>9,.0f}/s  success {row['success_rate']:.3f} "
+          f"(window {row['window_success']:.3f})  err/succ {row['errors_per_success']:.2f}  "
+          f"MT {row['movement_time_s']:.3f}s  level {row['level']} stage {row['stage']}  "
+          f"return {row['mean_return']:.1f}  nonfinite {row['nonfinite']}", flush=True)
+
+
+def main(operator: str, argv=None) -> int:
+    args = parser(operator).parse_args(argv)
+    from l2m_jax import jax_setup
+    jax_setup.enable_compilation_cache()
+    import jax
+    from l2m_jax import env as env_lib
+    from l2m_jax import policy as policy_lib
+    from l2m_jax.train import checkpoint as ckpt_lib
+    from l2m_jax.train import ppo
+
+    env_cfg, ppo_cfg = configs(operator, args)
+    name = operator if operator == "swipe" else f"tap_{args.style}"
+    if args.posture != "flat":
+        name += f"_{args.posture}"
+    run_dir = args.run_dir or Path("runs") / name
+    if args.resume and not (run_dir / "checkpoints").exists():
+        print(f"error: --resume: no checkpoints in {run_dir}", file=sys.stderr)
+        return 2
+    init_params = None
+    if args.init is not None:
+        init_params = load_params(args.init, env_cfg, ppo_cfg)
+    env = env_lib.TouchEnv(env_cfg)
+    print(f"l2m-jax training {name}: {env.action_size} driven muscles, obs {env.observation_size}, "
+          f"{ppo_cfg.num_envs} envs on {jax.devices()[0].device_kind} ({jax.default_backend()}), "
+          f"run dir {run_dir}", flush=True)
+    (Path(run_dir)).mkdir(parents=True, exist_ok=True)
+    ckpt_lib.write_json(Path(run_dir) / "config.json",
+                        {"env": env_cfg.to_dict(), "ppo": ppo_cfg.to_dict(),
+                         "argv": sys.argv, "device": jax.devices()[0].device_kind})
+
+    def on_checkpoint(trainer, ts, summary):
+        export_run_policy(run_dir, env, trainer, ts, summary)
+
+    out = ppo.train(env, ppo_cfg, run_dir, resume=args.resume, init_params=init_params,
+                    progress=_progress,
+                    max_seconds=args.max_minutes * 60 if args.max_minutes else None,
+                    on_checkpoint=on_checkpoint)
+    print(f"done: {out['env_steps']:,} env steps, level {out['level']}, "
+          f"finished={out['finished']}; policy at {Path(run_dir) / 'policy.npz'}", flush=True)
+    return 0
+
+
+def export_run_policy(run_dir, env, trainer, ts, summary) -> Path:
+    import jax
+    from l2m_jax import policy as policy_lib
+    normalizer, pol = jax.device_get(trainer.policy_params(ts))
+    record = {k: v for k, v in summary.items() if isinstance(v, (int, float, str, bool))}
+    record["device"] = jax.devices()[0].device_kind
+    return policy_lib.export(Path(run_dir) / "policy.npz", normalizer, pol,
+                             env.config.to_dict(), env._layout, record)
+
+
+def load_params(run: Path, env_cfg, ppo_cfg):
+    """(normalizer, policy, value) from the latest checkpoint of another run (fine-tuning)."""
+    from l2m_jax import env as env_lib
+    from l2m_jax.train import checkpoint as ckpt_lib
+    from l2m_jax.train import ppo
+
+    mngr = ckpt_lib.manager(Path(run) / "checkpoints")
+    env = env_lib.TouchEnv(env_cfg)
+    like = ppo.Trainer(env, ppo_cfg).init_state(0)
+    restored = ckpt_lib.restore(mngr, like)
+    if restored is None:
+        raise SystemExit(f"--init {run}: no checkpoint found in {Path(run) / 'checkpoints'}")
+    ts, _ = restored
+    return ts.normalizer, ts.params.policy, ts.params.value

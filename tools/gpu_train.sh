@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# One training leg on the GPU host, resumable across machines (docs/gpu.md):
+#   tools/gpu_train.sh NAME MINUTES [train_tap args...]
+# If runs/NAME.tar.gz was carried along, the run continues from it (--resume); at the end the
+# run directory is packed into $OUT/NAME.tar.gz (checkpoints, metrics.csv, policy.npz).
+set -u
+name=$1; minutes=$2; shift 2
+. tools/device_setup.sh || exit 1
+mkdir -p /tmp/runs
+resume=""
+if [ -f "runs/$name.tar.gz" ] && [ ! -d "/tmp/runs/$name" ]; then
+  tar -xzf "runs/$name.tar.gz" -C /tmp/runs && resume="--resume"
+elif [ -d "/tmp/runs/$name/checkpoints" ]; then
+  resume="--resume"
+fi
+module=experiments.train_tap
+case "$name" in swipe*) module=experiments.train_swipe ;; esac
+python3 -m $module --run-dir /tmp/runs/$name --max-minutes "$minutes" $resume "$@" 2>&1 \
+  | grep -v "^Failed to import" | tee "$OUT/$name.log"
+rc=${PIPESTATUS[0]}
+tar -czf "$OUT/$name.tar.gz" -C /tmp/runs "$name" --exclude tensorboard
+cp "/tmp/runs/$name/metrics.csv" "$OUT/$name.metrics.csv" 2>/dev/null
+exit $rc
