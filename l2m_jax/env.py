@@ -303,8 +303,8 @@ class TouchEnv:
         r = jnp.where(jnp.isfinite(r), r, -cfg.reward.terminal)
         done = ev["success"] | ev["failure"] | ~finite
 
-        fatigue = info["fatigue"] + cfg.ctrl_dt * _effort_rate(data.actuator_force[self._free],
-                                                               self._fmax[self._free])
+        fatigue = info["fatigue"] + cfg.ctrl_dt * effort_rate(data.actuator_force[self._free],
+                                                              self._fmax[self._free])
         fatigue = jnp.where(jnp.isfinite(fatigue), fatigue, 0.0)
         new_info = {
             **info, "rng": rng, "u": u, "step": info["step"] + 1, "contact": t.in_contact,
@@ -345,61 +345,18 @@ class TouchEnv:
                            info["target_mm"], radius, self.config.touch_threshold_mm, xp=jnp)
 
     def _events(self, t: touch.Touch, info, tip, tol):
-        """Task events from the touch reading: success, failure, wrong contact, phase."""
-        step = info["step"] + 1
-        timeout = step >= self.n_steps
-        p = touch.to_phone(tip, self.screen, jnp)
-        oob = jnp.any(jnp.abs(p) > jnp.asarray(self.config.bounds))
-        wrong_down = t.down & (t.state == touch.ELSEWHERE)
-        if self.operator == "tap":
-            success = t.down & (t.state == touch.ON_TARGET)
-            phase = info["phase"]
-            broken = jnp.bool_(False)
-            wrong_contact = t.state == touch.ELSEWHERE
-        else:
-            r = info["width_mm"] / 2 + tol
-            starts = (info["phase"] == 0) & t.down & (t.state == touch.ON_TARGET)
-            phase = jnp.where(starts, 1, info["phase"])
-            swiping = phase == 1
-            broken = swiping & ~t.in_contact
-            at_end = jnp.linalg.norm(t.point_mm - info["end_mm"]) <= r
-            success = swiping & t.in_contact & at_end
-            wrong_contact = jnp.bool_(False)
-            wrong_down = t.down & (t.state == touch.ELSEWHERE) & (info["phase"] == 0)
-        success = success & ~oob
-        failure = ~success & (timeout | oob | broken)
-        return {"success": success, "failure": failure, "timeout": timeout & ~success,
-                "oob": oob, "swipe_broken": broken, "wrong_contact": wrong_contact,
-                "wrong_down": wrong_down, "errors": info["errors"] + wrong_down.astype(jnp.int32),
-                "phase": phase}
+        return task_events(self.operator, t, info, touch.to_phone(tip, self.screen, jnp), tol,
+                           self.n_steps, self.config.bounds, xp=jnp)
 
     def _goal_world(self, info, phase):
-        goal_mm = jnp.where(phase == 1, info["end_mm"], info["target_mm"])
-        return self._phone_mm_to_world(goal_mm)
+        return goal_world(info, phase, self.screen, xp=jnp)
 
     def _phone_mm_to_world(self, p_mm):
-        p = jnp.concatenate([p_mm / 1000.0, jnp.zeros(1)])
-        return touch.to_world(p, self.screen, jnp)
+        return phone_mm_to_world(p_mm, self.screen, xp=jnp)
 
     def _observation(self, data, info, touch_state):
-        parts = {
-            "activation": data.act,
-            "tip_pos": normalise_pos(info["tip_pos"]),
-            "tip_vel": jnp.clip(info["tip_vel"], -5.0, 5.0),
-            "goal_pos": normalise_pos(self._goal_world(info, info["phase"])),
-            "next_goal_pos": normalise_pos(self._phone_mm_to_world(info["end_mm"])),
-            "distance": jnp.linalg.norm(info["tip_pos"] - self._goal_world(info, info["phase"]))[None] / 0.25,
-            "width": info["width_mm"][None] / 20.0,
-            "contact": jax.nn.one_hot(touch_state, 3),
-            "fatigue": jnp.tanh(info["fatigue"])[None],
-            "operator": jnp.float32([TAP if self.operator == "tap" else SWIPE]),
-        }
-        if self.config.obs_time:
-            parts["time"] = (info["step"].astype(jnp.float32) / self.n_steps)[None]
-        if self.config.obs_control:
-            parts["control"] = info["u"]
-        obs = jnp.concatenate([jnp.ravel(parts[k]).astype(jnp.float32) for k in self._layout])
-        return jnp.where(jnp.isfinite(obs), obs, 0.0)
+        return observation(self._layout, data.act, info, touch_state, self.screen,
+                           self.operator, self.n_steps, xp=jnp)
 
     def _maybe_restart(self, state: State, done, success, k_reset, k_chain) -> State:
         """Start the next episode inside ``step`` where this one ended."""
@@ -421,6 +378,84 @@ class TouchEnv:
             reward=state.reward, done=state.done, metrics=state.metrics,
             info={**restarted.info, **keep, "rng": info["rng"]})
         return _tree_where(done, restarted, state)
+
+
+# ------------------------------------------------------------------------ shared with the CPU runner
+# These take the array namespace ``xp`` (jax.numpy here, numpy in l2m_jax.runner), so the MJX
+# environment and the CPU MuJoCo replay compute events and observations with the same code.
+
+def task_events(operator, t: touch.Touch, info, tip_phone, tol, n_steps, bounds, xp=jnp):
+    """Task events of one step from the touch reading: success, failure, wrong contact, phase.
+
+    ``info`` needs ``step`` (before this step), ``phase``, ``errors``, ``width_mm``, ``end_mm``;
+    ``tip_phone`` is the fingertip in the phone frame (m)."""
+    step = info["step"] + 1
+    timeout = step >= n_steps
+    oob = xp.any(xp.abs(tip_phone) > xp.asarray(bounds))
+    if operator == "tap":
+        success = t.down & (t.state == touch.ON_TARGET)
+        phase = info["phase"]
+        broken = xp.zeros((), bool)
+        wrong_contact = t.state == touch.ELSEWHERE
+        wrong_down = t.down & (t.state == touch.ELSEWHERE)
+    else:
+        r = info["width_mm"] / 2 + tol
+        starts = (info["phase"] == 0) & t.down & (t.state == touch.ON_TARGET)
+        phase = xp.where(starts, 1, info["phase"])
+        swiping = phase == 1
+        broken = swiping & ~t.in_contact
+        at_end = xp.linalg.norm(t.point_mm - info["end_mm"]) <= r
+        success = swiping & t.in_contact & at_end
+        wrong_contact = xp.zeros((), bool)
+        wrong_down = t.down & (t.state == touch.ELSEWHERE) & (info["phase"] == 0)
+    success = success & ~oob
+    failure = ~success & (timeout | oob | broken)
+    return {"success": success, "failure": failure, "timeout": timeout & ~success,
+            "oob": oob, "swipe_broken": broken, "wrong_contact": wrong_contact,
+            "wrong_down": wrong_down, "errors": info["errors"] + wrong_down.astype(xp.int32),
+            "phase": phase}
+
+
+def phone_mm_to_world(p_mm, screen, xp=jnp):
+    p = xp.concatenate([xp.asarray(p_mm) / 1000.0, xp.zeros(1)])
+    return touch.to_world(p, screen, xp)
+
+
+def goal_world(info, phase, screen, xp=jnp):
+    """The current goal in the world frame: the target (tap; swipe before contact) or the
+    swipe's end point (during the swipe)."""
+    goal_mm = xp.where(phase == 1, info["end_mm"], info["target_mm"])
+    return phone_mm_to_world(goal_mm, screen, xp)
+
+
+def observation(layout, act, info, touch_state, screen, operator, n_steps, xp=jnp):
+    """The observation vector (paper's POMDP; layout from :func:`obs_layout`)."""
+    goal = goal_world(info, info["phase"], screen, xp)
+    one_hot = (xp.arange(3) == touch_state).astype(xp.float32)
+    parts = {
+        "activation": act,
+        "tip_pos": normalise_pos(info["tip_pos"], xp),
+        "tip_vel": xp.clip(info["tip_vel"], -5.0, 5.0),
+        "goal_pos": normalise_pos(goal, xp),
+        "next_goal_pos": normalise_pos(phone_mm_to_world(info["end_mm"], screen, xp), xp),
+        "distance": xp.linalg.norm(info["tip_pos"] - goal)[None] / 0.25,
+        "width": xp.asarray(info["width_mm"])[None] / 20.0,
+        "contact": one_hot,
+        "fatigue": xp.tanh(xp.asarray(info["fatigue"]))[None],
+        "operator": xp.asarray([TAP if operator == "tap" else SWIPE], xp.float32),
+        "time": (xp.asarray(info["step"]).astype(xp.float32) / n_steps)[None],
+        "control": info["u"],
+    }
+    obs = xp.concatenate([xp.ravel(xp.asarray(parts[k])).astype(xp.float32) for k in layout])
+    return xp.where(xp.isfinite(obs), obs, 0.0)
+
+
+def effort_rate(force, fmax, xp=jnp):
+    """Consumed-endurance rate (%/s) of the most-loaded muscle (see :mod:`l2m_jax.effort`)."""
+    f = 100.0 * xp.abs(force) / fmax
+    e = 1236.5 / xp.power(xp.maximum(f - 15.0, 1e-6), 0.618) - 72.5
+    rate = xp.where(f > 15.0, 100.0 / xp.maximum(e, 1e-3), 0.0)
+    return xp.max(rate)
 
 
 # ------------------------------------------------------------------------ helpers
@@ -472,11 +507,3 @@ def _grid_point(keys, room, grid_mm):
 
 def _snap(p, grid_mm, lo, hi):
     return jnp.clip(jnp.round(p / grid_mm) * grid_mm, lo, hi)
-
-
-def _effort_rate(force, fmax):
-    """Consumed-endurance rate (%/s) of the most-loaded muscle (see :mod:`l2m_jax.effort`)."""
-    f = 100.0 * jnp.abs(force) / fmax
-    e = 1236.5 / jnp.power(jnp.maximum(f - 15.0, 1e-6), 0.618) - 72.5
-    rate = jnp.where(f > 15.0, 100.0 / jnp.maximum(e, 1e-3), 0.0)
-    return jnp.max(rate)

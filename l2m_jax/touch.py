@@ -68,10 +68,16 @@ def to_world(p_phone, screen: Screen, xp=np):
 
 
 def quantise(raw_mm, screen: Screen, xp=np):
-    """Contact point -> (sensor cell index, cell-centre point in mm)."""
+    """Contact point -> (sensor cell index, cell-centre point in mm).
+
+    Cells of ``pitch_mm`` start at the screen's bottom-left corner; the last row and column
+    are cut by the screen's edge (54 x 119 cells of 1.25 mm on 66.6 x 148 mm), and their
+    centres are clipped onto the screen."""
     n = xp.ceil(2 * screen.half_mm / screen.pitch_mm - 1e-6)
     cell = xp.clip(xp.floor((raw_mm + screen.half_mm) / screen.pitch_mm), 0, n - 1)
-    return cell.astype(xp.int32), -screen.half_mm + (cell + 0.5) * screen.pitch_mm
+    centre = xp.clip(-screen.half_mm + (cell + 0.5) * screen.pitch_mm, -screen.half_mm,
+                     screen.half_mm)
+    return cell.astype(xp.int32), centre
 
 
 def mm_to_pixel(point_mm, screen: Screen, xp=np):

@@ -1,0 +1,136 @@
+"""The MJX environment: batching, masking, finiteness, rewards, episode ends, NaN recovery."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from l2m_jax import control, reward, touch
+from conftest import BATCH
+
+
+def _tree_close(a, b, atol):
+    la, lb = jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)
+    assert len(la) == len(lb)
+    for x, y in zip(la, lb):
+        x, y = np.asarray(x), np.asarray(y)
+        if x.dtype.kind in "fc":
+            np.testing.assert_allclose(x, y, atol=atol, rtol=0)
+        else:
+            np.testing.assert_array_equal(x, y)
+
+
+def test_vmap_equals_one_at_a_time(tap_env, batched, single_step):
+    reset, step = batched
+    keys = jax.random.split(jax.random.PRNGKey(3), BATCH)
+    state = reset(keys)
+    actions = jax.random.uniform(jax.random.PRNGKey(4), (BATCH, tap_env.action_size),
+                                 minval=-0.5, maxval=0.5)
+    for _ in range(3):
+        nxt = step(state, actions)
+        for i in range(BATCH):
+            one = jax.tree_util.tree_map(lambda x: x[i], state)
+            out = single_step(one, actions[i])
+            _tree_close(out.obs, nxt.obs[i], 1e-4)
+            _tree_close(out.data.qpos, nxt.data.qpos[i], 1e-5)
+            assert float(out.reward) == pytest.approx(float(nxt.reward[i]), abs=1e-3)
+        state = nxt
+
+
+def test_random_rollout_is_finite(random_rollout):
+    for s in random_rollout:
+        assert np.all(np.isfinite(s.obs)) and np.all(np.isfinite(s.reward))
+        assert np.all(np.isfinite(s.data.qpos)) and np.all(np.isfinite(s.data.act))
+    assert sum(float(s.metrics["nonfinite"].sum()) for s in random_rollout) == 0
+
+
+def test_masked_muscles_stay_at_their_values(tap_env, random_rollout):
+    idx = tap_env.index
+    for s in random_rollout[5:]:
+        np.testing.assert_allclose(s.info["u"][:, idx.masked], np.broadcast_to(
+            idx.mask_u[idx.masked], (BATCH, idx.masked.sum())), atol=1e-6)
+        np.testing.assert_allclose(s.data.act[:, idx.masked], np.broadcast_to(
+            control.control_map(idx.mask_u[idx.masked]), (BATCH, idx.masked.sum())), atol=2e-3)
+    # ... while the driven ones move
+    u = np.stack([s.info["u"][:, idx.free_actuators] for s in random_rollout])
+    assert u.std(axis=0).mean() > 0.1
+
+
+def test_reward_terms_bounded(random_rollout):
+    for s in random_rollout:
+        for k in reward.TERMS:
+            v = s.metrics[f"term/{k}"]
+            assert np.all(v <= 1e-6) and np.all(v >= -1 - 1e-6), k
+
+
+def test_terminal_dominates_any_shaping_sum(tap_env):
+    """The worst possible shaping of a whole episode (every term at -1 every step, plus the
+    early-failure charge) stays below the terminal reward for every style and stage."""
+    from l2m_jax import env as env_lib
+    for style in ("fast", "normal", "accurate"):
+        cfg = env_lib.default_config().reward
+        cfg.style = style
+        w = reward.weights(cfg, "tap")
+        scale = reward.shaping_scale(cfg, "tap", tap_env.n_steps)
+        worst_episode = scale * sum(w.values()) * tap_env.n_steps
+        assert worst_episode == pytest.approx(cfg.shaping_budget)
+        assert worst_episode < cfg.terminal
+
+
+def test_episode_returns_never_exceed_terminal_bounds(random_rollout):
+    ret = np.stack([s.info["ep_return"] for s in random_rollout])
+    done = np.stack([s.info["ep_done"] for s in random_rollout]) > 0
+    assert done.any()
+    assert np.all(np.abs(ret[done]) <= 1000 + 900 + 1e-3)
+
+
+def test_nonfinite_world_is_ended_and_reset(tap_env, batched):
+    reset, step = batched
+    state = reset(jax.random.split(jax.random.PRNGKey(5), BATCH))
+    qvel = state.data.qvel.at[1].set(jnp.nan)
+    state = state.replace(data=state.data.replace(qvel=qvel))
+    out = step(state, jnp.zeros((BATCH, tap_env.action_size)))
+    assert float(out.metrics["nonfinite"][1]) == 1.0 and float(out.done[1]) == 1.0
+    assert float(out.reward[1]) <= -1000
+    assert np.all(np.isfinite(np.asarray(out.data.qvel))) and np.all(np.isfinite(np.asarray(out.obs)))
+    assert float(out.metrics["nonfinite"][0]) == 0.0 and float(out.done[0]) == 0.0
+    np.testing.assert_allclose(np.asarray(out.data.qpos[1]), np.asarray(tap_env._rest.qpos), atol=1e-6)
+
+
+def test_out_of_bounds_ends_with_failure(tap_env, batched):
+    """The event logic on a fingertip 50 cm to the side of the phone."""
+    from l2m_jax import env as env_lib
+    reset, _ = batched
+    state = reset(jax.random.split(jax.random.PRNGKey(6), BATCH))
+    far = jnp.asarray(touch.to_world(np.array([0.5, 0.0, 0.1]), tap_env.screen), jnp.float32)
+    info = jax.tree_util.tree_map(lambda x: x[0], state.info)
+    t = touch.sense(far, 0.006, tap_env.screen, False, info["target_mm"], 5.0, xp=jnp)
+    ev = env_lib.task_events("tap", t, info, touch.to_phone(far, tap_env.screen, jnp), 0.0,
+                             tap_env.n_steps, tap_env.config.bounds, xp=jnp)
+    assert bool(ev["oob"]) and bool(ev["failure"]) and not bool(ev["success"])
+
+
+def test_observation_layout(tap_env, batched):
+    reset, _ = batched
+    state = reset(jax.random.split(jax.random.PRNGKey(7), BATCH))
+    assert state.obs.shape == (BATCH, tap_env.observation_size)
+    lay = tap_env._layout
+    assert lay["activation"] == 63 and list(lay)[:2] == ["activation", "tip_pos"]
+    off = {}
+    i = 0
+    for k, n in lay.items():
+        off[k] = (i, i + n)
+        i += n
+    a, b = off["tip_pos"]
+    assert np.all(np.abs(np.asarray(state.obs[:, a:b])) <= 1.0)      # normalised position
+    a, b = off["contact"]
+    np.testing.assert_array_equal(np.asarray(state.obs[:, a:b]), [[1, 0, 0]] * BATCH)
+
+
+def test_targets_lie_on_the_screen(tap_env, batched):
+    reset, _ = batched
+    for key in range(20):
+        s = reset(jax.random.split(jax.random.PRNGKey(100 + key), BATCH))
+        t = np.asarray(s.info["target_mm"])
+        w = np.asarray(s.info["width_mm"])
+        assert np.all(np.abs(t) + w[:, None] / 2 <= np.asarray(tap_env.screen.half_mm) + 1e-4)
