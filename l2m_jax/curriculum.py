@@ -18,16 +18,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-# stage, tolerance_mm, grid_mm, width_min_mm, width_max_mm
-DEFAULT_LEVELS = (
-    (1, 25.0, 40.0, 13.0, 13.0),
-    (1, 15.0, 20.0, 12.0, 13.0),
-    (1, 8.0, 10.0, 10.0, 13.0),
-    (2, 4.0, 5.0, 8.0, 14.0),
-    (2, 2.0, 2.5, 6.0, 14.0),
-    (3, 1.0, 1.25, 5.0, 14.0),
-    (3, 0.0, 1.25, 4.0, 14.0),
-)
+from l2m_jax.config import DEFAULT_LEVELS  # noqa: F401,E402  (the default ladder)
 
 
 class Difficulty(NamedTuple):

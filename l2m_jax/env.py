@@ -22,8 +22,6 @@ What one step does, in order:
 
 from __future__ import annotations
 
-import dataclasses
-import functools
 from typing import Any
 
 import jax
@@ -35,63 +33,9 @@ from ml_collections import config_dict
 
 from l2m_jax import control, curriculum, noise, rest, reward, scene, touch
 from l2m_jax._mjx import mjx
-
-OPERATORS = ("tap", "swipe")
-TAP, SWIPE = 0, 1
-
-
-def default_config() -> config_dict.ConfigDict:
-    """Configuration of the touch environment. Override entries, then pass to :class:`TouchEnv`."""
-    c = config_dict.ConfigDict()
-    c.operator = "tap"                    # tap | swipe
-    c.scene = config_dict.ConfigDict(dict(
-        posture="flat",                   # flat | handheld
-        hand="full",                      # full (38 joints, 63 muscles) | locked (hand rigid)
-        solver="newton", iterations=4, ls_iterations=8, tolerance=1e-6,
-        table_contact=True, fingertip_radius=0.006,
-        phone_pos=config_dict.placeholder(tuple), phone_tilt=config_dict.placeholder(float),
-    ))
-    c.impl = "jax"                        # MJX implementation: jax | warp
-    c.sim_dt = 0.002                      # physics step (s)
-    c.ctrl_dt = 0.01                      # control step (s): 5 physics steps
-    c.episode_seconds = 2.5
-    c.noise = config_dict.ConfigDict(dict(enabled=True, k_sdn=noise.K_SDN, k_cn=noise.K_CN))
-    c.touch_threshold_mm = 0.5
-    c.reward = config_dict.ConfigDict(dict(
-        style="normal",                   # fast | normal | accurate (wrong-contact weight)
-        w_error=config_dict.placeholder(float),  # overrides the style's weight when set
-        w_distance=1.0, w_activation=10.0, w_jerk=1.0,
-        terminal=1000.0, shaping_budget=900.0,
-        dist_scale=0.25, jerk_scale=500.0,
-    ))
-    c.curriculum = config_dict.ConfigDict(dict(
-        levels=curriculum.DEFAULT_LEVELS, start_level=0, threshold=0.92, min_episodes=256,
-    ))
-    # Fixed-task overrides (evaluation): set to pin the button diameter / tolerance / stage.
-    c.target = config_dict.ConfigDict(dict(
-        width_mm=config_dict.placeholder(float),
-        tolerance_mm=config_dict.placeholder(float),
-        margin_mm=1.0,                    # keep the whole button this far inside the screen
-    ))
-    c.swipe = config_dict.ConfigDict(dict(
-        min_length_mm=20.0, max_length_mm=100.0, region_radius_mm=8.0,
-    ))
-    c.rest_control = "hold"               # hold: activations that hold the start pose | zero
-    c.chain_prob = 0.5                    # after a success, continue from where it ended
-    c.bounds = (0.10, 0.16, 0.20)         # out-of-bounds box around the phone, phone frame (m)
-    c.obs_time = True                     # append the elapsed fraction of the episode
-    c.obs_control = True                  # append the relative control state u (efference copy)
-    return c
-
-
-def scene_config(cfg) -> scene.SceneConfig:
-    s = cfg.scene
-    return scene.SceneConfig(
-        posture=s.posture, hand=s.hand, fingertip_radius=s.fingertip_radius,
-        timestep=cfg.sim_dt, solver=s.solver, iterations=s.iterations,
-        ls_iterations=s.ls_iterations, tolerance=s.tolerance, table_contact=s.table_contact,
-        phone_pos=tuple(s.phone_pos) if s.phone_pos is not None else None,
-        phone_tilt=s.phone_tilt)
+from l2m_jax.config import OPERATORS, default_config, scene_config  # noqa: F401 (re-exported)
+from l2m_jax.task import (effort_rate, goal_world, obs_layout, observation,  # noqa: F401
+                          phone_mm_to_world, task_events)
 
 
 @struct.dataclass
@@ -104,26 +48,6 @@ class State:
     done: jax.Array
     metrics: dict
     info: dict
-
-
-# observation layout: name -> size (nu for the activations)
-def obs_layout(nu: int, with_time: bool, with_control: bool) -> dict:
-    layout = {"activation": nu, "tip_pos": 3, "tip_vel": 3, "goal_pos": 3, "next_goal_pos": 3,
-              "distance": 1, "width": 1, "contact": 3, "fatigue": 1, "operator": 1}
-    if with_time:
-        layout["time"] = 1
-    if with_control:
-        layout["control"] = nu
-    return layout
-
-
-# normalisation of positions (REFERENCE.md, "Observation"): world box -> [-1, 1]
-POS_LO = np.array([-0.1, -0.37, 1.0], np.float32)
-POS_HI = np.array([0.1, -0.12, 1.26], np.float32)
-
-
-def normalise_pos(p, xp=jnp):
-    return 2.0 * (p - POS_LO) / (POS_HI - POS_LO) - 1.0
 
 
 class TouchEnv:
@@ -304,7 +228,7 @@ class TouchEnv:
         done = ev["success"] | ev["failure"] | ~finite
 
         fatigue = info["fatigue"] + cfg.ctrl_dt * effort_rate(data.actuator_force[self._free],
-                                                              self._fmax[self._free])
+                                                              self._fmax[self._free], xp=jnp)
         fatigue = jnp.where(jnp.isfinite(fatigue), fatigue, 0.0)
         new_info = {
             **info, "rng": rng, "u": u, "step": info["step"] + 1, "contact": t.in_contact,
@@ -378,84 +302,6 @@ class TouchEnv:
             reward=state.reward, done=state.done, metrics=state.metrics,
             info={**restarted.info, **keep, "rng": info["rng"]})
         return _tree_where(done, restarted, state)
-
-
-# ------------------------------------------------------------------------ shared with the CPU runner
-# These take the array namespace ``xp`` (jax.numpy here, numpy in l2m_jax.runner), so the MJX
-# environment and the CPU MuJoCo replay compute events and observations with the same code.
-
-def task_events(operator, t: touch.Touch, info, tip_phone, tol, n_steps, bounds, xp=jnp):
-    """Task events of one step from the touch reading: success, failure, wrong contact, phase.
-
-    ``info`` needs ``step`` (before this step), ``phase``, ``errors``, ``width_mm``, ``end_mm``;
-    ``tip_phone`` is the fingertip in the phone frame (m)."""
-    step = info["step"] + 1
-    timeout = step >= n_steps
-    oob = xp.any(xp.abs(tip_phone) > xp.asarray(bounds))
-    if operator == "tap":
-        success = t.down & (t.state == touch.ON_TARGET)
-        phase = info["phase"]
-        broken = xp.zeros((), bool)
-        wrong_contact = t.state == touch.ELSEWHERE
-        wrong_down = t.down & (t.state == touch.ELSEWHERE)
-    else:
-        r = info["width_mm"] / 2 + tol
-        starts = (info["phase"] == 0) & t.down & (t.state == touch.ON_TARGET)
-        phase = xp.where(starts, 1, info["phase"])
-        swiping = phase == 1
-        broken = swiping & ~t.in_contact
-        at_end = xp.linalg.norm(t.point_mm - info["end_mm"]) <= r
-        success = swiping & t.in_contact & at_end
-        wrong_contact = xp.zeros((), bool)
-        wrong_down = t.down & (t.state == touch.ELSEWHERE) & (info["phase"] == 0)
-    success = success & ~oob
-    failure = ~success & (timeout | oob | broken)
-    return {"success": success, "failure": failure, "timeout": timeout & ~success,
-            "oob": oob, "swipe_broken": broken, "wrong_contact": wrong_contact,
-            "wrong_down": wrong_down, "errors": info["errors"] + wrong_down.astype(xp.int32),
-            "phase": phase}
-
-
-def phone_mm_to_world(p_mm, screen, xp=jnp):
-    p = xp.concatenate([xp.asarray(p_mm) / 1000.0, xp.zeros(1)])
-    return touch.to_world(p, screen, xp)
-
-
-def goal_world(info, phase, screen, xp=jnp):
-    """The current goal in the world frame: the target (tap; swipe before contact) or the
-    swipe's end point (during the swipe)."""
-    goal_mm = xp.where(phase == 1, info["end_mm"], info["target_mm"])
-    return phone_mm_to_world(goal_mm, screen, xp)
-
-
-def observation(layout, act, info, touch_state, screen, operator, n_steps, xp=jnp):
-    """The observation vector (paper's POMDP; layout from :func:`obs_layout`)."""
-    goal = goal_world(info, info["phase"], screen, xp)
-    one_hot = (xp.arange(3) == touch_state).astype(xp.float32)
-    parts = {
-        "activation": act,
-        "tip_pos": normalise_pos(info["tip_pos"], xp),
-        "tip_vel": xp.clip(info["tip_vel"], -5.0, 5.0),
-        "goal_pos": normalise_pos(goal, xp),
-        "next_goal_pos": normalise_pos(phone_mm_to_world(info["end_mm"], screen, xp), xp),
-        "distance": xp.linalg.norm(info["tip_pos"] - goal)[None] / 0.25,
-        "width": xp.asarray(info["width_mm"])[None] / 20.0,
-        "contact": one_hot,
-        "fatigue": xp.tanh(xp.asarray(info["fatigue"]))[None],
-        "operator": xp.asarray([TAP if operator == "tap" else SWIPE], xp.float32),
-        "time": (xp.asarray(info["step"]).astype(xp.float32) / n_steps)[None],
-        "control": info["u"],
-    }
-    obs = xp.concatenate([xp.ravel(xp.asarray(parts[k])).astype(xp.float32) for k in layout])
-    return xp.where(xp.isfinite(obs), obs, 0.0)
-
-
-def effort_rate(force, fmax, xp=jnp):
-    """Consumed-endurance rate (%/s) of the most-loaded muscle (see :mod:`l2m_jax.effort`)."""
-    f = 100.0 * xp.abs(force) / fmax
-    e = 1236.5 / xp.power(xp.maximum(f - 15.0, 1e-6), 0.618) - 72.5
-    rate = xp.where(f > 15.0, 100.0 / xp.maximum(e, 1e-3), 0.0)
-    return xp.max(rate)
 
 
 # ------------------------------------------------------------------------ helpers

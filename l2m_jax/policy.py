@@ -26,7 +26,8 @@ class PolicyError(ValueError):
 
 
 def _swish(x):
-    return x / (1.0 + np.exp(-x))
+    """x * sigmoid(x), written with tanh so that large |x| cannot overflow."""
+    return x * 0.5 * (1.0 + np.tanh(0.5 * x))
 
 
 class Policy:

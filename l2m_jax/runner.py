@@ -17,8 +17,8 @@ import mujoco
 import numpy as np
 from ml_collections import config_dict
 
-from l2m_jax import control, noise, rest, scene, touch
-from l2m_jax import env as env_lib
+from l2m_jax import config as config_lib
+from l2m_jax import control, noise, rest, scene, task as task_lib, touch
 from l2m_jax.policy import Policy
 
 
@@ -108,7 +108,7 @@ class Runner:
                 raise ValueError(f"policy {name!r} has ctrl_dt {other.ctrl_dt}, others "
                                  f"{self.config.ctrl_dt}")
         cfg = self.config
-        self.scene_config = env_lib.scene_config(cfg)
+        self.scene_config = config_lib.scene_config(cfg)
         self.model = scene.cpu_model(self.scene_config)
         self.index = scene.scene_index(self.model)
         self.screen = touch.Screen.from_scene(self.index, self.scene_config.phone)
@@ -116,7 +116,7 @@ class Runner:
         self.n_substeps = int(round(cfg.ctrl_dt / cfg.sim_dt))
         self.n_steps = int(round(cfg.episode_seconds / cfg.ctrl_dt))
         self.rest_u = rest.rest_u(self.scene_config, cfg.rest_control)
-        self.layout = env_lib.obs_layout(self.index.nu, cfg.obs_time, cfg.obs_control)
+        self.layout = task_lib.obs_layout(self.index.nu, cfg.obs_time, cfg.obs_control)
         for name, pol in policies.items():
             if pol.obs_size != sum(self.layout.values()):
                 raise ValueError(f"policy {name!r} expects {pol.obs_size} observations; "
@@ -183,7 +183,7 @@ class Runner:
         free, masked, mask_u = idx.free_actuators, idx.masked, idx.mask_u
         fmax = idx.fmax[free]
         for k in range(limit):
-            obs = env_lib.observation(self.layout, d.act.astype(np.float32), info, touch_state,
+            obs = task_lib.observation(self.layout, d.act.astype(np.float32), info, touch_state,
                                       self.screen, task.operator, self.n_steps, xp=np)
             a = np.clip(pol(obs), -1.0, 1.0)
             if noise_on:
@@ -209,7 +209,7 @@ class Runner:
             t = touch.sense(tip, cfg.scene.fingertip_radius, self.screen, contact,
                             info["target_mm"], task.width_mm / 2 + task.tolerance_mm,
                             cfg.touch_threshold_mm)
-            ev = env_lib.task_events(task.operator, t, info, touch.to_phone(tip, self.screen),
+            ev = task_lib.task_events(task.operator, t, info, touch.to_phone(tip, self.screen),
                                      task.tolerance_mm, self.n_steps if max_steps is None
                                      else limit, cfg.bounds, xp=np)
             if bool(t.down) and first_down is None:
@@ -218,7 +218,7 @@ class Runner:
             touch_state = int(t.state)
             info["phase"], info["errors"] = int(ev["phase"]), int(ev["errors"])
             info["step"] = k + 1
-            info["fatigue"] += cfg.ctrl_dt * float(env_lib.effort_rate(
+            info["fatigue"] += cfg.ctrl_dt * float(task_lib.effort_rate(
                 d.actuator_force[free], fmax, xp=np))
             rec["tip"].append(tip)
             rec["qpos"].append(d.qpos.copy())
@@ -270,7 +270,7 @@ def _down(first_down):
 
 def _env_config(d: dict) -> config_dict.ConfigDict:
     """The environment config stored in a policy file, on top of today's defaults."""
-    cfg = env_lib.default_config()
+    cfg = config_lib.default_config()
     _merge(cfg, d)
     return cfg
 

@@ -1,0 +1,77 @@
+"""Configuration of the touch environment (shared by the MJX environment, the trainer and the
+CPU runner; no JAX here). ``l2m_jax.env.default_config`` is this module's :func:`default_config`.
+"""
+
+from __future__ import annotations
+
+from ml_collections import config_dict
+
+from l2m_jax import noise, scene
+
+OPERATORS = ("tap", "swipe")
+
+# Curriculum levels: stage, tolerance_mm, grid_mm, width_min_mm, width_max_mm
+# (see l2m_jax.curriculum).
+DEFAULT_LEVELS = (
+    (1, 25.0, 40.0, 13.0, 13.0),
+    (1, 15.0, 20.0, 12.0, 13.0),
+    (1, 8.0, 10.0, 10.0, 13.0),
+    (2, 4.0, 5.0, 8.0, 14.0),
+    (2, 2.0, 2.5, 6.0, 14.0),
+    (3, 1.0, 1.25, 5.0, 14.0),
+    (3, 0.0, 1.25, 4.0, 14.0),
+)
+
+
+def default_config() -> config_dict.ConfigDict:
+    """Configuration of the touch environment. Override entries, then pass to :class:`TouchEnv`."""
+    c = config_dict.ConfigDict()
+    c.operator = "tap"                    # tap | swipe
+    c.scene = config_dict.ConfigDict(dict(
+        posture="flat",                   # flat | handheld
+        hand="full",                      # full (38 joints, 63 muscles) | locked (hand rigid)
+        solver="newton", iterations=4, ls_iterations=8, tolerance=1e-6,
+        table_contact=True, fingertip_radius=0.006,
+        phone_pos=config_dict.placeholder(tuple), phone_tilt=config_dict.placeholder(float),
+    ))
+    c.impl = "jax"                        # MJX implementation: jax | warp
+    c.sim_dt = 0.002                      # physics step (s)
+    c.ctrl_dt = 0.01                      # control step (s): 5 physics steps
+    c.episode_seconds = 2.5
+    c.noise = config_dict.ConfigDict(dict(enabled=True, k_sdn=noise.K_SDN, k_cn=noise.K_CN))
+    c.touch_threshold_mm = 0.5
+    c.reward = config_dict.ConfigDict(dict(
+        style="normal",                   # fast | normal | accurate (wrong-contact weight)
+        w_error=config_dict.placeholder(float),  # overrides the style's weight when set
+        w_distance=1.0, w_activation=10.0, w_jerk=1.0,
+        terminal=1000.0, shaping_budget=900.0,
+        dist_scale=0.25, jerk_scale=500.0,
+    ))
+    c.curriculum = config_dict.ConfigDict(dict(
+        levels=DEFAULT_LEVELS, start_level=0, threshold=0.92, min_episodes=256,
+    ))
+    # Fixed-task overrides (evaluation): set to pin the button diameter / tolerance / stage.
+    c.target = config_dict.ConfigDict(dict(
+        width_mm=config_dict.placeholder(float),
+        tolerance_mm=config_dict.placeholder(float),
+        margin_mm=1.0,                    # keep the whole button this far inside the screen
+    ))
+    c.swipe = config_dict.ConfigDict(dict(
+        min_length_mm=20.0, max_length_mm=100.0, region_radius_mm=8.0,
+    ))
+    c.rest_control = "hold"               # hold: activations that hold the start pose | zero
+    c.chain_prob = 0.5                    # after a success, continue from where it ended
+    c.bounds = (0.10, 0.16, 0.20)         # out-of-bounds box around the phone, phone frame (m)
+    c.obs_time = True                     # append the elapsed fraction of the episode
+    c.obs_control = True                  # append the relative control state u (efference copy)
+    return c
+
+
+def scene_config(cfg) -> scene.SceneConfig:
+    s = cfg.scene
+    return scene.SceneConfig(
+        posture=s.posture, hand=s.hand, fingertip_radius=s.fingertip_radius,
+        timestep=cfg.sim_dt, solver=s.solver, iterations=s.iterations,
+        ls_iterations=s.ls_iterations, tolerance=s.tolerance, table_contact=s.table_contact,
+        phone_pos=tuple(s.phone_pos) if s.phone_pos is not None else None,
+        phone_tilt=s.phone_tilt)

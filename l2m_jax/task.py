@@ -1,0 +1,107 @@
+"""Task logic shared by the MJX environment and the CPU runner: the observation, the task
+events of one step, and the effort rate. Every function takes the array namespace ``xp``
+(numpy by default; ``jax.numpy`` in :mod:`l2m_jax.env`), so both compute them with the same code.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from l2m_jax import touch
+
+TAP, SWIPE = 0, 1
+
+
+# observation layout: name -> size (nu for the activations)
+def obs_layout(nu: int, with_time: bool, with_control: bool) -> dict:
+    layout = {"activation": nu, "tip_pos": 3, "tip_vel": 3, "goal_pos": 3, "next_goal_pos": 3,
+              "distance": 1, "width": 1, "contact": 3, "fatigue": 1, "operator": 1}
+    if with_time:
+        layout["time"] = 1
+    if with_control:
+        layout["control"] = nu
+    return layout
+
+
+# normalisation of positions (REFERENCE.md, "Observation"): world box -> [-1, 1]
+POS_LO = np.array([-0.1, -0.37, 1.0], np.float32)
+POS_HI = np.array([0.1, -0.12, 1.26], np.float32)
+
+
+def normalise_pos(p, xp=np):
+    return 2.0 * (p - POS_LO) / (POS_HI - POS_LO) - 1.0
+
+
+
+def task_events(operator, t: touch.Touch, info, tip_phone, tol, n_steps, bounds, xp=np):
+    """Task events of one step from the touch reading: success, failure, wrong contact, phase.
+
+    ``info`` needs ``step`` (before this step), ``phase``, ``errors``, ``width_mm``, ``end_mm``;
+    ``tip_phone`` is the fingertip in the phone frame (m)."""
+    step = info["step"] + 1
+    timeout = step >= n_steps
+    oob = xp.any(xp.abs(tip_phone) > xp.asarray(bounds))
+    if operator == "tap":
+        success = t.down & (t.state == touch.ON_TARGET)
+        phase = info["phase"]
+        broken = xp.zeros((), bool)
+        wrong_contact = t.state == touch.ELSEWHERE
+        wrong_down = t.down & (t.state == touch.ELSEWHERE)
+    else:
+        r = info["width_mm"] / 2 + tol
+        starts = (info["phase"] == 0) & t.down & (t.state == touch.ON_TARGET)
+        phase = xp.where(starts, 1, info["phase"])
+        swiping = phase == 1
+        broken = swiping & ~t.in_contact
+        at_end = xp.linalg.norm(t.point_mm - info["end_mm"]) <= r
+        success = swiping & t.in_contact & at_end
+        wrong_contact = xp.zeros((), bool)
+        wrong_down = t.down & (t.state == touch.ELSEWHERE) & (info["phase"] == 0)
+    success = success & ~oob
+    failure = ~success & (timeout | oob | broken)
+    return {"success": success, "failure": failure, "timeout": timeout & ~success,
+            "oob": oob, "swipe_broken": broken, "wrong_contact": wrong_contact,
+            "wrong_down": wrong_down, "errors": info["errors"] + wrong_down.astype(xp.int32),
+            "phase": phase}
+
+
+def phone_mm_to_world(p_mm, screen, xp=np):
+    p = xp.concatenate([xp.asarray(p_mm) / 1000.0, xp.zeros(1)])
+    return touch.to_world(p, screen, xp)
+
+
+def goal_world(info, phase, screen, xp=np):
+    """The current goal in the world frame: the target (tap; swipe before contact) or the
+    swipe's end point (during the swipe)."""
+    goal_mm = xp.where(phase == 1, info["end_mm"], info["target_mm"])
+    return phone_mm_to_world(goal_mm, screen, xp)
+
+
+def observation(layout, act, info, touch_state, screen, operator, n_steps, xp=np):
+    """The observation vector (paper's POMDP; layout from :func:`obs_layout`)."""
+    goal = goal_world(info, info["phase"], screen, xp)
+    one_hot = (xp.arange(3) == touch_state).astype(xp.float32)
+    parts = {
+        "activation": act,
+        "tip_pos": normalise_pos(info["tip_pos"], xp),
+        "tip_vel": xp.clip(info["tip_vel"], -5.0, 5.0),
+        "goal_pos": normalise_pos(goal, xp),
+        "next_goal_pos": normalise_pos(phone_mm_to_world(info["end_mm"], screen, xp), xp),
+        "distance": xp.linalg.norm(info["tip_pos"] - goal)[None] / 0.25,
+        "width": xp.asarray(info["width_mm"])[None] / 20.0,
+        "contact": one_hot,
+        "fatigue": xp.tanh(xp.asarray(info["fatigue"]))[None],
+        "operator": xp.asarray([TAP if operator == "tap" else SWIPE], xp.float32),
+        "time": (xp.asarray(info["step"]).astype(xp.float32) / n_steps)[None],
+        "control": info["u"],
+    }
+    obs = xp.concatenate([xp.ravel(xp.asarray(parts[k])).astype(xp.float32) for k in layout])
+    return xp.where(xp.isfinite(obs), obs, 0.0)
+
+
+def effort_rate(force, fmax, xp=np):
+    """Consumed-endurance rate (%/s) of the most-loaded muscle (see :mod:`l2m_jax.effort`)."""
+    f = 100.0 * xp.abs(force) / fmax
+    e = 1236.5 / xp.power(xp.maximum(f - 15.0, 1e-6), 0.618) - 72.5
+    rate = xp.where(f > 15.0, 100.0 / xp.maximum(e, 1e-3), 0.0)
+    return xp.max(rate)

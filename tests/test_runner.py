@@ -1,0 +1,86 @@
+"""The CPU runner: agrees with the MJX environment (same policy, same noise draws: same touch
+point within a grid pitch), and reports what it did."""
+
+import jax
+import numpy as np
+import pytest
+
+from l2m_jax import noise, policy as policy_lib, touch
+from l2m_jax.runner import Runner, Task
+from policies import write_policy
+
+C = -0.1    # scripted policy: relax every driven muscle a little each step: the hand drops
+
+
+@pytest.fixture(scope="module")
+def scripted(tmp_path_factory):
+    path = write_policy(tmp_path_factory.mktemp("p") / "tap.npz", hand="full", constant=C)
+    return policy_lib.load(path)
+
+
+def _env_noise(rng_key, n_steps, shape):
+    """The standard-normal draws the environment makes in its first ``n_steps`` steps."""
+    draws = []
+    key = rng_key
+    for _ in range(n_steps):
+        key, k_noise, _, _ = jax.random.split(key, 4)
+        z_sdn, z_cn = noise.draw(k_noise, shape)
+        draws.append((np.asarray(z_sdn, np.float64), np.asarray(z_cn, np.float64)))
+    return draws
+
+
+def test_rest_state_matches_the_environment(tap_env, scripted):
+    r = Runner({"tap": scripted})
+    s = r.rest_state()
+    np.testing.assert_allclose(s.qpos, np.asarray(tap_env._rest.qpos), atol=1e-6)
+    np.testing.assert_allclose(s.act, np.asarray(tap_env._rest.act), atol=1e-6)
+    np.testing.assert_allclose(s.u, tap_env.rest_u, atol=1e-6)
+
+
+def test_runner_and_mjx_touch_the_same_point(tap_env, batched, single_step, scripted):
+    runner = Runner({"tap": scripted})
+    reset, _ = batched
+    a = tap_env.action_size
+    found = None
+    for seed in range(12):                         # a noise sequence under which the hand lands
+        state = jax.tree_util.tree_map(lambda x: x[0], reset(
+            jax.random.split(jax.random.PRNGKey(1000 + seed), 4)))
+        draws = _env_noise(state.info["rng"], 80, (a,))
+        t = Task("tap", tuple(np.asarray(state.info["target_mm"]).tolist()),
+                 float(state.info["width_mm"]))
+        traj, _, out = runner.run(t, noise_draws=lambda k: draws[k], max_steps=80,
+                                  stop_on_success=False)
+        if out.first_down_step is not None and out.first_down_step < 60:
+            found = (state, out)
+            break
+    assert found is not None, "no noise sequence made the scripted hand touch the screen"
+    state, out = found
+    action = jax.numpy.full((a,), C)
+    for k in range(out.first_down_step + 1):
+        state = single_step(state, action)
+        assert float(state.done) == 0.0 or k == out.first_down_step
+    assert bool(state.info["contact"]), "MJX did not touch down on the same step"
+    # the environment's sensed point for this step
+    tip = np.asarray(state.info["tip_pos"])
+    t = touch.sense(tip, 0.006, tap_env.screen, False, np.zeros(2), 1.0)
+    assert bool(t.in_contact)
+    np.testing.assert_allclose(np.asarray(t.point_mm), out.first_down_mm, atol=tap_env.phone.grid_mm)
+
+
+def test_trajectory_and_outcome(scripted):
+    r = Runner({"tap": scripted})
+    traj, end, out = r.run(Task("tap", (0.0, 0.0), 10.0), noise_on=False, max_steps=40,
+                           stop_on_success=False)
+    n = len(traj.t)
+    assert n == out.steps and traj.tip.shape == (n, 3) and traj.qpos.shape == (n, r.index.nq)
+    assert traj.act.shape == (n, r.index.nu) and traj.force.shape == (n, r.index.nu)
+    assert out.reason in ("timeout", "out_of_bounds")
+    np.testing.assert_allclose(end.u[r.index.masked], r.index.mask_u[r.index.masked])
+    if out.first_down_step is not None:
+        assert traj.touch_down[out.first_down_step]
+
+
+def test_unknown_operator_is_an_error(scripted):
+    r = Runner({"tap": scripted})
+    with pytest.raises(KeyError, match="no policy for operator 'swipe'"):
+        r.run(Task("swipe", (0.0, 0.0), 10.0, end_mm=(0.0, 30.0)))
