@@ -12,7 +12,7 @@ import os as _os
 # MJX on CPU needs this XLA flag, or the first step never returns (REFERENCE.md "Pitfalls").
 # It must be set before JAX starts its CPU backend, hence here, at package import.
 _FLAG = "--xla_cpu_use_fusion_emitters=false"
-if _FLAG not in _os.environ.get("XLA_FLAGS", ""):
+if _os.environ.get("L2M_XLA_CPU_FLAG", "1") != "0" and _FLAG not in _os.environ.get("XLA_FLAGS", ""):
     _os.environ["XLA_FLAGS"] = (_os.environ.get("XLA_FLAGS", "") + " " + _FLAG).strip()
 
 __version__ = "0.1.0"

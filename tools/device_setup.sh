@@ -10,3 +10,4 @@ export PYTHONPATH=/tmp/site:$PWD
 export PYTHONUNBUFFERED=1
 export L2M_JAX_CACHE=/tmp/jax_cache
 export XLA_PYTHON_CLIENT_MEM_FRACTION=0.9
+export L2M_XLA_CPU_FLAG=0

@@ -27,6 +27,8 @@ def manager(directory: Path, max_to_keep: int = 2) -> ocp.CheckpointManager:
 
 
 def save(mngr: ocp.CheckpointManager, step: int, state, meta: dict) -> None:
+    if mngr.latest_step() == step:      # already saved at this iteration (e.g. final save)
+        return
     mngr.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(state),
                                             meta=ocp.args.JsonSave(meta)), force=True)
     mngr.wait_until_finished()

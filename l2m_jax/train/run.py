@@ -9,9 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
-import time
 from pathlib import Path
 
 OVERRIDE_HELP = ("override a config entry, e.g. --set env.reward.w_jerk=2 --set ppo.learning_rate=1e-4 "
@@ -114,7 +112,6 @@ def main(operator: str, argv=None) -> int:
     jax_setup.enable_compilation_cache()
     import jax
     from l2m_jax import env as env_lib
-    from l2m_jax import policy as policy_lib
     from l2m_jax.train import checkpoint as ckpt_lib
     from l2m_jax.train import ppo
 

@@ -1,0 +1,181 @@
+"""Training: the curriculum rule, no retracing on stage switches, PPO learning an easy task,
+exact resumption after a kill, and the exported policy."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from l2m_jax import curriculum, policy as policy_lib
+from l2m_jax.train import ppo
+from l2m_jax.train.run import apply_overrides
+
+# An easy configuration: locked hand, no motor noise, one big target level.
+EASY = ["env.scene.hand=\"locked\"", "env.target.width_mm=40", "env.noise.enabled=false",
+        "env.curriculum.levels=[[1,25,40,40,40],[2,20,40,40,40]]", "env.curriculum.min_episodes=8",
+        "ppo.num_envs=32", "ppo.batch_size=32", "ppo.num_minibatches=4", "ppo.unroll_length=8",
+        "ppo.num_updates_per_batch=2", "ppo.learning_rate=0.001", "ppo.init_noise_std=0.3",
+        "ppo.policy_hidden=[64,64]", "ppo.value_hidden=[64,64]", "ppo.log_every_s=0",
+        "ppo.curriculum_window=64"]
+
+
+def easy_configs(extra=()):
+    from l2m_jax import env as env_lib
+    e, p = env_lib.default_config(), ppo.default_config()
+    apply_overrides(e, p, [x for x in EASY] + list(extra))
+    return e, p
+
+
+@pytest.fixture(scope="module")
+def easy():
+    from l2m_jax import env as env_lib
+    e, p = easy_configs()
+    env = env_lib.TouchEnv(e)
+    return env, p, ppo.Trainer(env, p)
+
+
+def test_switch_rule():
+    lvl, moved = curriculum.advance(2, 95, 100, 5, threshold=0.92, min_episodes=50)
+    assert int(lvl) == 3 and bool(moved)
+    lvl, moved = curriculum.advance(2, 91, 100, 5, threshold=0.92, min_episodes=50)
+    assert int(lvl) == 2 and not bool(moved)
+    lvl, moved = curriculum.advance(2, 40, 40, 5, threshold=0.92, min_episodes=50)  # too few
+    assert int(lvl) == 2 and not bool(moved)
+    lvl, moved = curriculum.advance(4, 100, 100, 5, threshold=0.92, min_episodes=50)  # last level
+    assert int(lvl) == 4 and not bool(moved)
+
+
+def test_window_moves_exactly_when_the_rule_says():
+    c = ppo.Curriculum(level=0, n_levels=3, threshold=0.9, min_episodes=100, window=200)
+    assert not c.update(60, 60)            # 60 episodes: below min_episodes
+    assert not c.update(30, 60)            # 90/120 = 0.75
+    assert not c.update(60, 60)            # 150/180 = 0.83
+    # the window (>= 200 episodes) now drops the two oldest iterations: 200/200 -> moves
+    assert c.update(140, 140)
+    assert c.level == 1 and c.history == []
+
+
+def test_difficulty_is_data(easy):
+    env, _, _ = easy
+    d0 = curriculum.difficulty(env.levels, 0)
+    d1 = curriculum.difficulty(env.levels, 1)
+    assert int(d0.stage) == 1 and int(d1.stage) == 2
+    assert float(curriculum.difficulty(env.levels, 99).stage) == 2   # clipped
+
+
+def test_stage_switch_does_not_retrace(easy):
+    env, cfg, trainer = easy
+    ts = trainer.init_state(0)
+    state = trainer.reset_envs(jax.random.PRNGKey(0), 0)
+    ts, state, m = trainer.train_fn(ts, state)
+    assert trainer.trace_count == 1
+    state = ppo.set_level(state, 1)
+    ts, state, m = trainer.train_fn(ts, state)
+    assert trainer.trace_count == 1                      # new level, same program
+    assert np.all(np.asarray(state.info["level"]) == 1)
+    assert float(m["episodes"]) >= 0
+
+
+def test_exported_policy_matches_jax(easy, tmp_path):
+    env, cfg, trainer = easy
+    ts = trainer.init_state(3)
+    # give the normaliser non-trivial statistics
+    from brax.training.acme import running_statistics
+    obs = jax.random.normal(jax.random.PRNGKey(1), (256, env.observation_size)) * 3 + 1
+    ts = ts.replace(normalizer=running_statistics.update(ts.normalizer, obs))
+    path = policy_lib.export(tmp_path / "p.npz", ts.normalizer, ts.params.policy,
+                             env.config.to_dict(), env._layout, {"note": "test"})
+    pol = policy_lib.load(path)
+    jax_policy = trainer.make_policy((ts.normalizer, ts.params.policy), deterministic=True)
+    x = np.asarray(jax.random.normal(jax.random.PRNGKey(2), (64, env.observation_size)) * 2)
+    a_jax, _ = jax_policy(jnp.asarray(x), jax.random.PRNGKey(0))
+    np.testing.assert_allclose(pol(x), np.asarray(a_jax), atol=2e-5)
+    assert pol.meta["env_config"]["scene"]["hand"] == "locked"
+
+
+def test_policy_file_errors(tmp_path):
+    with pytest.raises(policy_lib.PolicyError, match="not found"):
+        policy_lib.load(tmp_path / "missing.npz")
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a zip")
+    with pytest.raises(policy_lib.PolicyError, match="not a readable policy file"):
+        policy_lib.load(bad)
+    old = tmp_path / "old.npz"
+    np.savez(old, meta=np.array(json.dumps({"format": "l2m-policy", "version": 0})))
+    with pytest.raises(policy_lib.PolicyError, match="version 0"):
+        policy_lib.load(old)
+
+
+def test_ppo_raises_the_return_of_an_easy_task(easy, tmp_path):
+    env, cfg, _ = easy
+    cfg = cfg.copy_and_resolve_references()
+    cfg.total_steps = 200 * cfg.batch_size * cfg.num_minibatches * cfg.unroll_length
+    rows = []
+    out = ppo.train(env, cfg, tmp_path / "run", progress=rows.append)
+    ret = np.array([r["mean_return"] for r in rows if np.isfinite(r["mean_return"])])
+    succ = np.array([r["success_rate"] for r in rows if np.isfinite(r["success_rate"])])
+    k = max(len(ret) // 5, 1)
+    assert out["iterations"] >= 200
+    assert ret[-k:].mean() > ret[:k].mean() + 40, (ret[:k].mean(), ret[-k:].mean())
+    assert succ[-k:].mean() > succ[:k].mean()
+    assert (tmp_path / "run" / "metrics.csv").exists()
+
+
+def _cli(run_dir, extra):
+    args = [sys.executable, "-m", "experiments.train_tap", "--run-dir", str(run_dir),
+            "--total-steps", "200000"]
+    for s in EASY + ["ppo.checkpoint_every_s=0"]:
+        args += ["--set", s]
+    return args + extra
+
+
+def test_kill_and_resume_continues_the_run(tmp_path):
+    run = tmp_path / "run"
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen(_cli(run, []), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            env=env, cwd=Path(__file__).resolve().parent.parent, text=True)
+    ckpts = run / "checkpoints"
+    deadline = time.time() + 600
+    while time.time() < deadline:
+        steps = [int(p.name) for p in ckpts.iterdir() if p.name.isdigit()] if ckpts.exists() else []
+        if steps and max(steps) >= 3:
+            break
+        assert proc.poll() is None, proc.stdout.read()
+        time.sleep(0.5)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    from l2m_jax.train import checkpoint as ckpt
+    from l2m_jax import env as env_lib
+    e, p = easy_configs(["ppo.checkpoint_every_s=0"])
+    p.total_steps = 200000
+    env_ = env_lib.TouchEnv(e)
+    like = ppo.Trainer(env_, p).init_state(0)
+    saved, meta = ckpt.restore(ckpt.manager(ckpts), like)
+    it_saved = int(meta["iterations"])
+    assert it_saved >= 3 and int(saved.iteration) == it_saved
+    # resume for a few more iterations in a fresh process
+    more = (it_saved + 4) * p.batch_size * p.num_minibatches * p.unroll_length
+    args = _cli(run, ["--resume"])
+    args[args.index("--total-steps") + 1] = str(more)
+    res = subprocess.run(args, capture_output=True, text=True, env=env, timeout=600,
+                         cwd=Path(__file__).resolve().parent.parent)
+    assert res.returncode == 0, res.stdout + res.stderr
+    resumed, meta2 = ckpt.restore(ckpt.manager(ckpts), like)
+    assert int(meta2["iterations"]) == it_saved + 4
+    assert float(meta2["wall_time"]) > float(meta["wall_time"])
+    # the resumed run started from the saved parameters (not from a fresh init)
+    fresh = like.params.policy["params"]["hidden_0"]["kernel"]
+    before = saved.params.policy["params"]["hidden_0"]["kernel"]
+    after = resumed.params.policy["params"]["hidden_0"]["kernel"]
+    assert np.abs(np.asarray(after) - np.asarray(before)).max() < \
+        np.abs(np.asarray(after) - np.asarray(fresh)).max()
+    assert (run / "policy.npz").exists()
