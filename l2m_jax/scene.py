@@ -115,6 +115,14 @@ def posture_placement(cfg: SceneConfig) -> dict:
     return p
 
 
+def rest_point_mm(posture: str, k: int = 0) -> tuple[float, float]:
+    """The k-th rest position between actions (phone frame, mm; they alternate), beside the
+    screen on the user's side (reference implementation, REFERENCE.md "Fingertip")."""
+    points = load_postures()["postures"][posture]["rest_positions_mm"]
+    x, y = points[k % len(points)]
+    return float(x), float(y)
+
+
 def phone_rotation(tilt: float) -> np.ndarray:
     """World-from-phone rotation: yaw by pi (screen top away from the user), then tilt about x."""
     c, s = np.cos(tilt), np.sin(tilt)

@@ -1,0 +1,80 @@
+"""What the log cannot show: per-event measures of one simulated movement.
+
+Definitions (docs/synthesis.md):
+
+* **movement time** -- from lift-off to the first touch-down of the operator. Lift-off is the
+  first touch-up when the operator starts with the finger on the screen (a chained movement),
+  else the operator's start (the finger is already in the air).
+* **time in contact** -- from that touch-down to the next touch-up (or the end of the record).
+* **contact point** -- the sensed point (1.25 mm grid) of the first touch-down, phone-frame mm
+  and screen pixels.
+* **hit** -- the first touch-down lies in the target: the UI box when the plan has one, else the
+  disc of the target diameter. For swipes: the swipe started in the start region and reached
+  the end region in contact (the operator's success).
+* **errors** -- touch-downs off the target before the successful one.
+* **path length**, **peak speed** -- of the fingertip over the whole operator.
+* **effort** -- Consumed Endurance (:mod:`l2m_jax.effort`) over the operator: total (%) and
+  peak rate (%/s), from the policy-driven muscles.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from l2m_jax import effort, touch
+
+
+def in_box(point_mm, box_mm) -> bool:
+    x0, y0, x1, y1 = box_mm
+    return bool(min(x0, x1) <= point_mm[0] <= max(x0, x1) and min(y0, y1) <= point_mm[1] <= max(y0, y1))
+
+
+def event_measures(traj, outcome, task, screen, dt, fmax, select, started_in_contact) -> dict:
+    """Measures of one operator from its trajectory (:class:`l2m_jax.runner.Trajectory`)."""
+    n = len(traj.t)
+    downs = np.flatnonzero(traj.touch_down)
+    ups = np.flatnonzero(traj.touch_up)
+    liftoff = 0
+    if started_in_contact:
+        liftoff = int(ups[0]) + 1 if ups.size else n
+    first_down = next((int(i) for i in downs if i >= liftoff), None)
+    row = {
+        "operator": task.operator, "target_x_mm": task.target_mm[0], "target_y_mm": task.target_mm[1],
+        "width_mm": task.width_mm, "success": bool(outcome.success), "end_reason": outcome.reason,
+        "steps": n, "duration_s": n * dt, "errors": int(outcome.errors),
+    }
+    if first_down is not None:
+        p = traj.point_mm[first_down]
+        px = touch.mm_to_pixel(np.asarray(p), screen)
+        up_after = ups[ups > first_down]
+        contact_end = int(up_after[0]) if up_after.size else n
+        row.update({
+            "movement_time_s": (first_down - liftoff + 1) * dt,
+            "contact_time_s": (contact_end - first_down) * dt,
+            "contact_x_mm": float(p[0]), "contact_y_mm": float(p[1]),
+            "contact_x_px": float(px[0]), "contact_y_px": float(px[1]),
+            "contact_error_mm": float(np.linalg.norm(np.asarray(p) - np.asarray(task.target_mm))),
+        })
+        if task.operator == "tap":
+            if task.box_mm is not None:
+                row["hit"] = in_box(p, task.box_mm)
+            else:
+                row["hit"] = bool(row["contact_error_mm"] <= task.width_mm / 2)
+        else:
+            row["hit"] = bool(outcome.success)
+    else:
+        row.update({k: np.nan for k in ("movement_time_s", "contact_time_s", "contact_x_mm",
+                                        "contact_y_mm", "contact_x_px", "contact_y_px",
+                                        "contact_error_mm")})
+        row["hit"] = False
+    if n >= 2:
+        seg = np.linalg.norm(np.diff(traj.tip, axis=0), axis=1)
+        speed = seg / dt
+        row["path_length_mm"] = float(seg.sum() * 1000)
+        row["peak_speed_mps"] = float(speed.max())
+    else:
+        row["path_length_mm"], row["peak_speed_mps"] = 0.0, 0.0
+    ce = effort.consumed_endurance(traj.force, fmax, dt, select=select)
+    row["effort_total"] = ce["total"]
+    row["effort_peak"] = ce["peak"]
+    return row, ce["per_muscle"]

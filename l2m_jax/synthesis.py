@@ -1,0 +1,216 @@
+"""Synthesis: a touch log in, the motion that could have produced it out (the main job).
+
+For every episode of the log: plan the events as motor operators (:mod:`l2m_jax.plan`), then
+perform them ``runs`` times with motor noise on the CPU MuJoCo replay (:mod:`l2m_jax.runner`),
+chaining each operator from the body state the previous one ended in (joint positions and
+velocities, muscle activations, control state). Optionally a rest movement toward the posture's
+rest position follows each action (reference implementation). Every run is seeded from
+``(seed, episode, run)``, so outputs do not depend on the number of worker processes.
+
+Outputs (one folder): ``events.parquet`` (one row per event and run), ``runs.parquet`` (one row
+per run), ``trajectories.npz``, ``summary.json`` and PNG figures (:mod:`l2m_jax.plots`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import multiprocessing as mp
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from l2m_jax import plan as plan_lib
+from l2m_jax.logs import Episode, LogError, read_log
+from l2m_jax.policy import Policy, PolicyError, load as load_policy
+
+PACKAGE_CHECKPOINTS = Path(__file__).resolve().parent.parent / "checkpoints"
+STYLES = ("fast", "normal", "accurate")
+
+
+class SynthesisError(RuntimeError):
+    """Synthesis cannot run as asked (missing checkpoint, incompatible policies, ...)."""
+
+
+def checkpoint_name(operator: str, style: str | None, posture: str) -> str:
+    base = "swipe" if operator == "swipe" else f"tap_{style}"
+    return base + ("" if posture == "flat" else f"_{posture}") + ".npz"
+
+
+def find_checkpoint(operator: str, style: str | None, posture: str, directory: Path) -> Path:
+    path = Path(directory) / checkpoint_name(operator, style, posture)
+    if path.exists():
+        return path
+    have = sorted(p.name for p in Path(directory).glob("*.npz")) if Path(directory).exists() else []
+    raise SynthesisError(
+        f"missing checkpoint {path} (needed for {operator}"
+        + (f", style {style}" if operator == "tap" else "") + f", posture {posture}); "
+        f"available in {directory}: {', '.join(have) or 'none'}")
+
+
+@dataclasses.dataclass
+class Options:
+    runs: int = 200
+    style: str | None = None          # default style for events without their own
+    seed: int = 0
+    posture: str | None = None        # default: the log's, else flat
+    rest: bool = False                # rest movement between actions
+    rest_seconds: float = 0.4
+    keep_joint_runs: int = 20         # runs whose joint angles / activations are saved
+    workers: int | None = None
+    checkpoints: Path = PACKAGE_CHECKPOINTS
+    default_target_mm: float = 10.0
+
+
+# ---------------------------------------------------------------------- one run
+_WORKER: dict = {}
+
+
+def _runner_for(style: str, posture: str, opts: Options, need_swipe: bool):
+    from l2m_jax.runner import Runner
+    key = (style, posture, need_swipe)
+    if key not in _WORKER:
+        pols = {"tap": load_policy(find_checkpoint("tap", style, posture, opts.checkpoints))}
+        if need_swipe:
+            pols["swipe"] = load_policy(find_checkpoint("swipe", None, posture, opts.checkpoints))
+        _WORKER[key] = Runner(pols)
+    return _WORKER[key]
+
+
+def _task(op):
+    from l2m_jax.runner import Task
+    return Task(operator=op.kind, target_mm=tuple(op.target_mm), width_mm=float(op.width_mm),
+                end_mm=tuple(op.end_mm), box_mm=op.box_mm)
+
+
+def run_once(plan, episode_index: int, run: int, opts: Options, posture: str) -> dict:
+    """One noisy repetition of a planned episode; returns rows and trajectories."""
+    from l2m_jax import measures, scene
+    from l2m_jax.runner import Task
+    need_swipe = any(op.kind == "swipe" for op in plan.operators)
+    rng = np.random.default_rng([opts.seed, episode_index, run])
+    rows, tips, joints, acts, bounds = [], [], [], [], []
+    state = None
+    t0 = 0
+    per_muscle = None
+    for k, op in enumerate(plan.operators):
+        runner = _runner_for(op.style, posture, opts, need_swipe)
+        if state is None:
+            state = runner.rest_state()
+        started_in_contact = bool(state.in_contact)
+        task = _task(op)
+        traj, state, outcome = runner.run(task, state, rng=rng)
+        if outcome.reason in ("out_of_bounds", "nonfinite"):
+            state = runner.rest_state()       # the next operator starts from rest
+        free = runner.index.free_actuators
+        row, pm = measures.event_measures(traj, outcome, task, runner.screen, runner.config.ctrl_dt,
+                                          runner.index.fmax, free, started_in_contact)
+        per_muscle = pm if per_muscle is None else per_muscle + pm
+        row.update({"episode": plan.episode_id, "run": run, "event": k, "step": op.event_step,
+                    "event_kind": op.event_kind or op.kind, "style": op.style,
+                    "target_source": op.source, "start_s": t0 * runner.config.ctrl_dt})
+        rows.append(row)
+        bounds.append((t0, t0 + len(traj.t)))
+        t0 += len(traj.t)
+        tips.append(traj.tip)
+        if run < opts.keep_joint_runs:
+            joints.append(traj.qpos)
+            acts.append(traj.act)
+        if opts.rest and k < len(plan.operators) - 1:
+            rest_mm = scene.rest_point_mm(posture, k)
+            rtraj, state, _ = runner.run(Task("tap", rest_mm, 10.0), state, rng=rng,
+                                         max_steps=int(round(opts.rest_seconds / runner.config.ctrl_dt)),
+                                         stop_on_success=False)
+            t0 += len(rtraj.t)
+            tips.append(rtraj.tip)
+            if run < opts.keep_joint_runs:
+                joints.append(rtraj.qpos)
+                acts.append(rtraj.act)
+    return {"rows": rows, "tip": np.concatenate(tips), "bounds": bounds,
+            "qpos": np.concatenate(joints) if joints else None,
+            "act": np.concatenate(acts) if acts else None, "per_muscle": per_muscle,
+            "episode_index": episode_index, "run": run}
+
+
+def _work(args):
+    plan, ei, r, opts, posture = args
+    return run_once(plan, ei, r, opts, posture)
+
+
+# ---------------------------------------------------------------------- the job
+def plan_log(episodes: list[Episode], opts: Options):
+    plans = []
+    for ep in episodes:
+        posture = opts.posture or ep.posture or "flat"
+        style = opts.style or "normal"
+        p = plan_lib.plan_episode(ep, style=style, default_target_mm=opts.default_target_mm,
+                                  posture=posture)
+        if not p.operators:
+            raise LogError("no tap or swipe to synthesise", file=ep.source, episode=ep.episode_id)
+        plans.append((p, posture))
+    return plans
+
+
+def check_checkpoints(plans, opts: Options) -> dict:
+    """Resolve and load every checkpoint the plans need, before any work starts."""
+    used = {}
+    for p, posture in plans:
+        for op in p.operators:
+            key = ("tap", op.style, posture) if op.kind == "tap" else ("swipe", None, posture)
+            if key not in used:
+                path = find_checkpoint(key[0], key[1], posture, opts.checkpoints)
+                try:
+                    pol = load_policy(path)
+                except PolicyError as e:
+                    raise SynthesisError(str(e)) from e
+                used[key] = (path, pol)
+    return used
+
+
+def synthesize(log: str | Path, out: str | Path, opts: Options, *, progress: bool = True,
+               echo=print) -> dict:
+    """The main job: read, plan, roll out, measure, write. Returns the summary dict."""
+    from l2m_jax import outputs
+
+    t_start = time.time()
+    log = Path(log)
+    episodes = read_log(log)
+    plans = plan_log(episodes, opts)
+    used = check_checkpoints(plans, opts)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(p, ei, r, opts, posture) for ei, (p, posture) in enumerate(plans)
+            for r in range(opts.runs)]
+    workers = opts.workers or min(os.cpu_count() or 1, max(1, len(jobs) // 4), 8)
+    results = []
+    bar = _progress(len(jobs), progress)
+    if workers > 1:
+        ctx = mp.get_context("fork")
+        with ctx.Pool(workers) as pool:
+            for res in pool.imap_unordered(_work, jobs, chunksize=max(1, len(jobs) // (8 * workers))):
+                results.append(res)
+                bar.update(1)
+    else:
+        for job in jobs:
+            results.append(_work(job))
+            bar.update(1)
+    bar.close()
+    results.sort(key=lambda r: (r["episode_index"], r["run"]))
+    elapsed = time.time() - t_start
+    summary = outputs.write_all(out, log, episodes, plans, results, used, opts, elapsed,
+                                workers)
+    echo(outputs.summary_table(summary))
+    return summary
+
+
+def _progress(total: int, enabled: bool):
+    try:
+        from tqdm import tqdm
+        return tqdm(total=total, desc="synthesising runs", unit="run", disable=not enabled)
+    except ImportError:  # pragma: no cover
+        class _Null:
+            def update(self, n): pass
+            def close(self): pass
+        return _Null()
