@@ -15,4 +15,26 @@ _FLAG = "--xla_cpu_use_fusion_emitters=false"
 if _os.environ.get("L2M_XLA_CPU_FLAG", "1") != "0" and _FLAG not in _os.environ.get("XLA_FLAGS", ""):
     _os.environ["XLA_FLAGS"] = (_os.environ.get("XLA_FLAGS", "") + " " + _FLAG).strip()
 
+
+def _default_gl() -> None:
+    """Offscreen rendering (videos) needs MUJOCO_GL set before mujoco is first imported: pick
+    EGL on machines with an NVIDIA driver, else OSMesa when its library is installed. A user's
+    own MUJOCO_GL always wins."""
+    import ctypes.util
+    import sys
+
+    if "MUJOCO_GL" in _os.environ or not sys.platform.startswith("linux") or "mujoco" in sys.modules:
+        return
+    if _os.path.exists("/proc/driver/nvidia"):
+        gl = "egl"
+    elif ctypes.util.find_library("OSMesa"):
+        gl = "osmesa"
+    else:
+        return
+    _os.environ["MUJOCO_GL"] = gl
+    _os.environ.setdefault("PYOPENGL_PLATFORM", gl)
+
+
+_default_gl()
+
 __version__ = "0.1.0"

@@ -20,7 +20,7 @@ def _synthesize_parser(sub):
                     "motor operators perform every tap and swipe of every episode, N times with "
                     "motor noise, on the CPU MuJoCo replay. Writes events.parquet, runs.parquet, "
                     "trajectories.npz, summary.json and figures to --out.")
-    p.add_argument("log", type=Path,
+    p.add_argument("log", type=Path, metavar="LOG",
                    help="an Android-in-the-Wild TFRecord (gzip or not), a JSON or CSV touch log "
                         "(docs/logs.md), or a directory of them")
     p.add_argument("--runs", type=int, default=200,
@@ -33,12 +33,23 @@ def _synthesize_parser(sub):
                    help="phone flat on the table or handheld (default: the log's, else flat)")
     p.add_argument("--out", type=Path, default=None,
                    help="output folder (default out/<log name>)")
+    p.add_argument("--episode", action="append", default=None, metavar="ID",
+                   help="synthesise only this episode (repeatable; default: all)")
     p.add_argument("--rest", action="store_true",
                    help="add the reference implementation's rest movement between actions")
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes (default: one per core, at most 8)")
     p.add_argument("--checkpoints", type=Path, default=None,
                    help="folder of policy files (default: the shipped checkpoints/)")
+    p.add_argument("--emulator", default=None, metavar="aitw|prototype:FILE",
+                   help="drive an app with the simulated touches: 'aitw' replays an Android-in-"
+                        "the-Wild episode's own screens (errors against its UI boxes); "
+                        "'prototype:FILE' a prototype UI (docs/emulators.md)")
+    p.add_argument("--on-miss", choices=("retry", "end"), default="retry",
+                   help="AitW replay: after a touch off the logged element, stay on the screen "
+                        "(the operator tries again) or end the run")
+    p.add_argument("--video", action="store_true",
+                   help="also render run 0 of each episode as MP4 (needs EGL or OSMesa)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -53,16 +64,36 @@ def cmd_synthesize(args) -> int:
         return 2
     out = args.out or Path("out") / args.log.name.split(".")[0]
     opts = synthesis.Options(runs=args.runs, style=args.style, seed=args.seed,
-                             posture=args.posture, rest=args.rest, workers=args.workers)
+                             posture=args.posture, rest=args.rest, workers=args.workers,
+                             emulator=args.emulator, on_miss=args.on_miss,
+                             episodes=tuple(args.episode) if args.episode else None)
     if args.checkpoints is not None:
         opts.checkpoints = args.checkpoints
     try:
-        synthesis.synthesize(args.log, out, opts, progress=not args.quiet)
+        summary = synthesis.synthesize(args.log, out, opts, progress=not args.quiet)
     except (LogError, synthesis.SynthesisError, PolicyError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
+    if args.video:
+        from l2m_jax import video
+        runs_by_episode = _first_runs(out, len(summary["episodes"]))
+        for ei, run in runs_by_episode:
+            try:
+                info = video.render_run(out, out / f"video_episode{ei}.mp4", run=run)
+            except video.RenderError as e:
+                print(f"error: {e}", file=sys.stderr)
+                return 1
+            print(f"wrote {info['file']} ({info['frames']} frames, {info['render_fps']:.1f} "
+                  f"frames/s with {info['gl']})")
     print(f"\noutputs in {out}/")
     return 0
+
+
+def _first_runs(out, n_episodes):
+    import numpy as np
+    z = np.load(out / "trajectories.npz")
+    ep = z["run_episode_index"]
+    return [(e, int(np.flatnonzero(ep == e)[0])) for e in range(n_episodes)]
 
 
 def cmd_checkpoints(args) -> int:
@@ -100,7 +131,8 @@ def main(argv=None) -> int:
     r = sub.add_parser("render", help="render a saved synthesis as MP4")
     r.add_argument("run_dir", type=Path, help="an output folder of `l2m synthesize`")
     r.add_argument("--out", type=Path, default=None, help="MP4 file (default RUN_DIR/video.mp4)")
-    r.add_argument("--run", type=int, default=0, help="which repetition to render")
+    r.add_argument("--run", type=int, default=0,
+                   help="which saved run to render (index in trajectories.npz; default 0)")
     r.add_argument("--fps", type=int, default=30)
     r.add_argument("--size", default="640x480", help="WIDTHxHEIGHT")
     sub.add_parser("checkpoints", help="list the shipped policies")

@@ -18,6 +18,7 @@ def _events_frame(results) -> pd.DataFrame:
     rows = [row for r in results for row in r["rows"]]
     df = pd.DataFrame(rows)
     first = ["episode", "run", "event", "step", "event_kind", "operator", "style", "hit",
+             "emulator_hit", "emulator_changed", "emulator_element",
              "success", "errors", "movement_time_s", "contact_time_s", "contact_x_mm",
              "contact_y_mm", "contact_x_px", "contact_y_px", "target_x_mm", "target_y_mm",
              "width_mm", "target_source", "contact_error_mm", "path_length_mm", "peak_speed_mps",
@@ -86,8 +87,9 @@ def write_all(out: Path, log: Path, episodes, plans, results, used, opts, elapse
             "all_events_hit": float(r["all_hit"].mean()),
         })
     summary = {
-        "log": str(log), "runs": opts.runs, "seed": opts.seed, "style": opts.style or "normal",
+        "log": str(Path(log).resolve()), "runs": opts.runs, "seed": opts.seed, "style": opts.style or "normal",
         "rest_movement": opts.rest, "trajectory_rate_hz": TRAJECTORY_RATE_HZ,
+        "emulator": ({"kind": opts.emulator, "on_miss": opts.on_miss} if opts.emulator else None),
         "joint_trajectories_for_runs": min(opts.keep_joint_runs, opts.runs),
         "checkpoints": {f"{k[0]}{'_' + k[1] if k[1] else ''}_{k[2]}": {
             "path": str(path), "record": pol.meta.get("record", {}),
@@ -121,6 +123,8 @@ def _write_trajectories(path: Path, results, opts) -> None:
         "rate_hz": np.float64(TRAJECTORY_RATE_HZ),
         "fingertip_world_m": np.concatenate(tips).astype(np.float32),
         "run_offsets": offsets, "run_episode": np.array([r["rows"][0]["episode"] for r in results]),
+        "run_episode_index": np.array([r["episode_index"] for r in results]),
+        "contact_point_mm": np.concatenate([r["contact"] for r in results]).astype(np.float32),
         "run_index": np.array([r["run"] for r in results]),
         "event_bounds": np.array([b for r in results for b in r["bounds"]], np.int64),
         "event_run": np.array([i for i, r in enumerate(results) for _ in r["bounds"]]),

@@ -224,9 +224,15 @@ def _add_scene_pieces(spec: mujoco.MjSpec, cfg: SceneConfig, place: dict) -> Non
             g.size = [hw, hh, 1e-5]
             g.pos = [0, 0, t + 1e-5]
     phone.site("screen_centre").pos = [0, 0, t]
+    # looks straight down at the screen: image right = screen right, image up = screen top
+    phone.body("phone").add_camera(name="phone_top", pos=[0, 0, t + 0.30], xyaxes=[1, 0, 0, 0, 1, 0],
+                                   fovy=30)
     quat = _mat2quat(phone_rotation(place["phone_tilt"]))
     frame = spec.worldbody.add_frame(pos=place["phone_pos"], quat=quat)
     frame.attach_body(phone.body("phone"), "", "")
+    # the arm working the phone, from the front right, for videos
+    spec.worldbody.add_camera(name="overview", pos=[-0.42, -0.62, 1.42], fovy=50,
+                              xyaxes=[0.7504, -0.661, 0.0, 0.3123, 0.3545, 0.8814])
     if place.get("wall"):
         wall = mujoco.MjSpec.from_file(str(MJCF_DIR / "wall.xml"))
         # just behind the phone, parallel to it

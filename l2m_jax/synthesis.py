@@ -62,6 +62,9 @@ class Options:
     workers: int | None = None
     checkpoints: Path = PACKAGE_CHECKPOINTS
     default_target_mm: float = 10.0
+    episodes: tuple[str, ...] | None = None   # synthesise only these episode ids
+    emulator: str | None = None       # None | "aitw" | "prototype:PATH"
+    on_miss: str = "retry"            # AitW replay: a miss keeps the screen ("retry") or ends
 
 
 # ---------------------------------------------------------------------- one run
@@ -85,18 +88,52 @@ def _task(op):
                 end_mm=tuple(op.end_mm), box_mm=op.box_mm)
 
 
+def make_emulator(kind: str | None, episode: Episode | None, on_miss: str = "retry"):
+    """The emulator a synthesis drives: None, ``"aitw"`` (replay of the episode's own recorded
+    screens and UI boxes) or ``"prototype:PATH"`` (a prototype UI file, docs/emulators.md)."""
+    if kind is None:
+        return None
+    from l2m_jax import emulators
+    if kind == "aitw":
+        if episode is None or not episode.steps:
+            raise SynthesisError("--emulator aitw needs an Android-in-the-Wild log (recorded "
+                                 "screens and UI annotations); this log has none")
+        return emulators.AitwReplayEmulator.from_episode(episode, on_miss=on_miss)
+    if kind.startswith("prototype:"):
+        return emulators.PrototypeEmulator(kind.split(":", 1)[1])
+    raise SynthesisError(f"unknown emulator {kind!r}: use aitw or prototype:PATH")
+
+
+def emulator_from_summary(summary: dict, episode_index: int):
+    """Rebuild the emulator of a saved synthesis (for replaying its touches, e.g. in videos)."""
+    spec = summary.get("emulator")
+    if not spec:
+        return None
+    episode = None
+    if spec["kind"] == "aitw":
+        episode = read_log(summary["log"])[episode_index]
+    return make_emulator(spec["kind"], episode, spec.get("on_miss", "retry"))
+
+
 def run_once(plan, episode_index: int, run: int, opts: Options, posture: str) -> dict:
     """One noisy repetition of a planned episode; returns rows and trajectories."""
     from l2m_jax import measures, scene
+    from l2m_jax.mirror import ScreenMirror
     from l2m_jax.runner import Task
     need_swipe = any(op.kind == "swipe" for op in plan.operators)
     rng = np.random.default_rng([opts.seed, episode_index, run])
-    rows, tips, joints, acts, bounds = [], [], [], [], []
+    rows, tips, joints, acts, bounds, contacts = [], [], [], [], [], []
     state = None
     t0 = 0
     per_muscle = None
+    mirror = None
+    episodes = _WORKER.get("episodes")
+    emu = make_emulator(opts.emulator, episodes[episode_index] if episodes else None, opts.on_miss)
     for k, op in enumerate(plan.operators):
         runner = _runner_for(op.style, posture, opts, need_swipe)
+        if emu is not None and mirror is None:
+            emu.reset()
+            mirror = ScreenMirror(runner.model, emu, runner.screen)
         if state is None:
             state = runner.rest_state()
         started_in_contact = bool(state.in_contact)
@@ -113,8 +150,11 @@ def run_once(plan, episode_index: int, run: int, opts: Options, posture: str) ->
                     "target_source": op.source, "start_s": t0 * runner.config.ctrl_dt})
         rows.append(row)
         bounds.append((t0, t0 + len(traj.t)))
+        if mirror is not None:
+            mirror.feed(traj.in_contact, traj.point_mm, step0=t0)
         t0 += len(traj.t)
         tips.append(traj.tip)
+        contacts.append(traj.point_mm)
         if run < opts.keep_joint_runs:
             joints.append(traj.qpos)
             acts.append(traj.act)
@@ -123,12 +163,23 @@ def run_once(plan, episode_index: int, run: int, opts: Options, posture: str) ->
             rtraj, state, _ = runner.run(Task("tap", rest_mm, 10.0), state, rng=rng,
                                          max_steps=int(round(opts.rest_seconds / runner.config.ctrl_dt)),
                                          stop_on_success=False)
+            if mirror is not None:
+                mirror.feed(rtraj.in_contact, rtraj.point_mm, step0=t0)
             t0 += len(rtraj.t)
             tips.append(rtraj.tip)
+            contacts.append(rtraj.point_mm)
             if run < opts.keep_joint_runs:
                 joints.append(rtraj.qpos)
                 acts.append(rtraj.act)
+    if mirror is not None:
+        mirror.finish()
+        for row, (a, b) in zip(rows, bounds):
+            g = next((g for g in mirror.gestures if a <= g.start_step < b), None)
+            row["emulator_hit"] = None if g is None else g.hit
+            row["emulator_changed"] = None if g is None else bool(g.changed)
+            row["emulator_element"] = None if g is None else g.element
     return {"rows": rows, "tip": np.concatenate(tips), "bounds": bounds,
+            "contact": np.concatenate(contacts),
             "qpos": np.concatenate(joints) if joints else None,
             "act": np.concatenate(acts) if acts else None, "per_muscle": per_muscle,
             "episode_index": episode_index, "run": run}
@@ -177,8 +228,18 @@ def synthesize(log: str | Path, out: str | Path, opts: Options, *, progress: boo
     t_start = time.time()
     log = Path(log)
     episodes = read_log(log)
+    if opts.episodes:
+        have = [e.episode_id for e in episodes]
+        missing = [e for e in opts.episodes if e not in have]
+        if missing:
+            raise LogError(f"no episode {', '.join(map(repr, missing))}; the log has "
+                           f"{', '.join(map(repr, have))}", file=str(log))
+        episodes = [e for e in episodes if e.episode_id in opts.episodes]
     plans = plan_log(episodes, opts)
     used = check_checkpoints(plans, opts)
+    for ep in episodes:                      # fail early on a bad emulator option
+        make_emulator(opts.emulator, ep, opts.on_miss)
+    _WORKER["episodes"] = episodes           # inherited by forked workers
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(p, ei, r, opts, posture) for ei, (p, posture) in enumerate(plans)

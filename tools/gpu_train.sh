@@ -18,6 +18,6 @@ case "$name" in swipe*) module=experiments.train_swipe ;; esac
 python3 -m $module --run-dir /tmp/runs/$name --max-minutes "$minutes" $resume "$@" 2>&1 \
   | grep -v "^Failed to import" | tee "$OUT/$name.log"
 rc=${PIPESTATUS[0]}
-tar -czf "$OUT/$name.tar.gz" -C /tmp/runs "$name" --exclude tensorboard
+tar -czf "$OUT/$name.tar.gz" --exclude tensorboard -C /tmp/runs "$name"
 cp "/tmp/runs/$name/metrics.csv" "$OUT/$name.metrics.csv" 2>/dev/null
 exit $rc

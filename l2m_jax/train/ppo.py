@@ -72,7 +72,7 @@ class TrainState:
     params: ppo_losses.PPONetworkParams
     opt_state: Any
     normalizer: running_statistics.RunningStatisticsState
-    iteration: jax.Array          # training iterations done (env steps = iteration * steps_per_iter)
+    iteration: jax.Array          # training iterations done
     key: jax.Array
 
 
@@ -257,7 +257,8 @@ class Curriculum:
 
 def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool = False,
           init_params=None, progress: Callable[[dict], None] | None = None,
-          max_seconds: float | None = None, on_checkpoint: Callable | None = None) -> dict:
+          max_seconds: float | None = None, on_checkpoint: Callable | None = None,
+          level: int | None = None) -> dict:
     """Train PPO on ``env``; checkpoints, logs and the exported policy go to ``run_dir``.
 
     Args:
@@ -267,6 +268,7 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
       max_seconds: stop (after checkpointing) when this much wall time has passed -- for
         GPU runs that may be cut off.
       on_checkpoint: called as ``on_checkpoint(trainer, train_state, summary)`` after each save.
+      level: start at this curriculum level (overrides the config's and a resumed run's).
     Returns a summary dict.
     """
     run_dir = Path(run_dir)
@@ -278,7 +280,7 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
                      min_episodes=int(env_cfg.curriculum.min_episodes),
                      window=int(cfg.curriculum_window))
     ts = trainer.init_state(cfg.seed)
-    iterations, wall_before = 0, 0.0
+    iterations, wall_before, steps_before = 0, 0.0, 0
     manager = ckpt.manager(run_dir / "checkpoints")
     if resume:
         restored = ckpt.restore(manager, ts)
@@ -287,10 +289,15 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
         ts, meta = restored
         cur.level, cur.history = int(meta["level"]), [tuple(h) for h in meta["history"]]
         iterations, wall_before = int(meta["iterations"]), float(meta["wall_time"])
+        steps_before = int(meta.get("env_steps", iterations * trainer.steps_per_iter))
     elif init_params is not None:
         normalizer, policy, value = init_params
         ts = ts.replace(normalizer=normalizer,
                         params=ts.params.replace(policy=policy, value=value))
+    if level is not None:
+        if not 0 <= level < len(env.levels):
+            raise ValueError(f"level {level} outside the curriculum's 0..{len(env.levels) - 1}")
+        cur.level, cur.history = int(level), []
     ts = ts.replace(iteration=jnp.asarray(iterations, jnp.int32))
 
     key_env = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), 1_000_003 + iterations)
@@ -298,21 +305,24 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
     log = ckpt.MetricsLog(run_dir)
     t0 = time.time()
     last_log = last_ckpt = t0
-    total_iters = int(np.ceil(cfg.total_steps / trainer.steps_per_iter))
+    iterations0 = iterations
+
+    def env_steps():   # batch settings may differ between legs of a resumed run
+        return steps_before + (iterations - iterations0) * trainer.steps_per_iter
     window = _Window()
     summary = {}
 
     def save(final=False):
         nonlocal last_ckpt
         meta = {"level": cur.level, "history": cur.history, "iterations": iterations,
-                "env_steps": iterations * trainer.steps_per_iter,
+                "env_steps": env_steps(),
                 "wall_time": wall_before + time.time() - t0}
         ckpt.save(manager, iterations, ts, meta)
         last_ckpt = time.time()
         if on_checkpoint is not None:
             on_checkpoint(trainer, ts, {**summary, **meta, "final": final})
 
-    while iterations < total_iters:
+    while env_steps() < cfg.total_steps:
         ts, env_state, m = trainer.train_fn(ts, env_state)
         m = jax.device_get(m)
         iterations += cfg.iterations_per_call
@@ -322,8 +332,8 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
         window.add(m, cfg.iterations_per_call * trainer.steps_per_iter)
         now = time.time()
         elapsed = wall_before + now - t0
-        steps = iterations * trainer.steps_per_iter
-        if now - last_log >= cfg.log_every_s or moved or iterations >= total_iters:
+        steps = env_steps()
+        if now - last_log >= cfg.log_every_s or moved or steps >= cfg.total_steps:
             summary = window.summary(steps, elapsed, cur, env.dt,
                                      env_cfg.curriculum.levels)
             summary.update({k: float(m[k]) for k in m if k.startswith("loss") or k in
@@ -341,8 +351,8 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
     manager.wait_until_finished()
     log.close()
     return {**summary, "iterations": iterations, "level": cur.level,
-            "env_steps": iterations * trainer.steps_per_iter, "trainer": trainer,
-            "train_state": ts, "finished": iterations >= total_iters}
+            "env_steps": env_steps(), "trainer": trainer,
+            "train_state": ts, "finished": env_steps() >= cfg.total_steps}
 
 
 class _Window:

@@ -32,6 +32,8 @@ def parser(operator: str) -> argparse.ArgumentParser:
     p.add_argument("--init", type=Path, default=None,
                    help="start from this run's latest checkpoint (a run dir) to fine-tune")
     p.add_argument("--resume", action="store_true", help="continue the run in --run-dir")
+    p.add_argument("--level", type=int, default=None,
+                   help="start at this curriculum level (also when resuming)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--num-envs", type=int, default=None, help="parallel environments")
     p.add_argument("--total-steps", type=float, default=None, help="environment steps in all")
@@ -141,7 +143,7 @@ def main(operator: str, argv=None) -> int:
     out = ppo.train(env, ppo_cfg, run_dir, resume=args.resume, init_params=init_params,
                     progress=_progress,
                     max_seconds=args.max_minutes * 60 if args.max_minutes else None,
-                    on_checkpoint=on_checkpoint)
+                    on_checkpoint=on_checkpoint, level=args.level)
     print(f"done: {out['env_steps']:,} env steps, level {out['level']}, "
           f"finished={out['finished']}; policy at {Path(run_dir) / 'policy.npz'}", flush=True)
     return 0

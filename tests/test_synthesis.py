@@ -1,0 +1,118 @@
+"""End-to-end synthesis on the CPU runner: outputs, determinism, errors that write nothing."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from l2m_jax import cli, synthesis
+from policies import write_policy
+
+LOG = {
+    "format": "l2m-touchlog", "version": 1,
+    "screen": {"width_px": 1080, "height_px": 2400},
+    "episodes": [{"id": "two", "events": [
+        {"type": "tap", "x": 540, "y": 1800, "target_mm": 12},
+        {"type": "swipe", "path": [[540, 1500], [540, 900]]},
+    ]}],
+}
+
+
+@pytest.fixture(scope="module")
+def ckpts(tmp_path_factory):
+    d = tmp_path_factory.mktemp("checkpoints")
+    write_policy(d / "tap_normal.npz", hand="locked", seed=1)
+    write_policy(d / "swipe.npz", hand="locked", operator="swipe", seed=2)
+    return d
+
+
+@pytest.fixture(scope="module")
+def log(tmp_path_factory):
+    p = tmp_path_factory.mktemp("log") / "two.json"
+    p.write_text(json.dumps(LOG))
+    return p
+
+
+def _run(log, out, ckpts, seed=0, runs=3):
+    opts = synthesis.Options(runs=runs, seed=seed, workers=1, checkpoints=ckpts, keep_joint_runs=2)
+    return synthesis.synthesize(log, out, opts, progress=False, echo=lambda s: None)
+
+
+def test_outputs(log, ckpts, tmp_path):
+    summary = _run(log, tmp_path / "o", ckpts)
+    out = tmp_path / "o"
+    for f in ("events.parquet", "runs.parquet", "trajectories.npz", "summary.json",
+              "paths_3d.png", "contacts_heatmap.png", "speed_profiles.png", "distributions.png"):
+        assert (out / f).exists(), f
+    ev = pd.read_parquet(out / "events.parquet")
+    assert len(ev) == 2 * 3 and set(ev["operator"]) == {"tap", "swipe"}
+    for col in ("movement_time_s", "contact_time_s", "contact_x_mm", "hit", "path_length_mm",
+                "peak_speed_mps", "effort_total", "effort_peak"):
+        assert col in ev
+    assert np.all(ev["effort_total"] >= 0) and np.all(ev["path_length_mm"] > 0)
+    runs = pd.read_parquet(out / "runs.parquet")
+    assert len(runs) == 3 and {"duration_s", "misses", "effort_total"} <= set(runs)
+    z = np.load(out / "trajectories.npz")
+    assert z["fingertip_world_m"].shape[1] == 3 and float(z["rate_hz"]) == 100.0
+    assert len(z["run_offsets"]) == 4 and list(z["joint_runs"]) == [0, 1]
+    assert z["qpos"].shape[1] == 18                     # locked hand: 18 joints
+    s = json.loads((out / "summary.json").read_text())
+    assert s["runs"] == 3 and len(s["events"]) == 2
+    assert 0.0 <= s["events"][0]["error_probability"] <= 1.0
+    assert s["events"][0]["width_mm"] == 12.0 and s["events"][0]["target_source"] == "log"
+    # the tap is in the lower half of the screen: phone-frame y < 0
+    assert s["events"][0]["target_mm"][1] < 0 and abs(s["events"][0]["target_mm"][0]) < 1e-6
+
+
+def test_same_seed_same_outputs(log, ckpts, tmp_path):
+    _run(log, tmp_path / "a", ckpts, seed=7)
+    _run(log, tmp_path / "b", ckpts, seed=7)
+    _run(log, tmp_path / "c", ckpts, seed=8)
+    a, b, c = (pd.read_parquet(tmp_path / k / "events.parquet") for k in "abc")
+    pd.testing.assert_frame_equal(a, b)
+    ta = np.load(tmp_path / "a" / "trajectories.npz")["fingertip_world_m"]
+    tb = np.load(tmp_path / "b" / "trajectories.npz")["fingertip_world_m"]
+    np.testing.assert_array_equal(ta, tb)
+    tc = np.load(tmp_path / "c" / "trajectories.npz")["fingertip_world_m"]
+    assert ta.shape != tc.shape or not np.array_equal(ta, tc)
+
+
+def test_workers_do_not_change_results(log, ckpts, tmp_path):
+    opts = synthesis.Options(runs=4, seed=3, workers=2, checkpoints=ckpts)
+    synthesis.synthesize(log, tmp_path / "p", opts, progress=False, echo=lambda s: None)
+    opts.workers = 1
+    synthesis.synthesize(log, tmp_path / "s", opts, progress=False, echo=lambda s: None)
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "p" / "events.parquet"),
+                                  pd.read_parquet(tmp_path / "s" / "events.parquet"))
+
+
+def test_missing_checkpoint_writes_nothing(log, tmp_path):
+    only_tap = tmp_path / "ck"
+    only_tap.mkdir()
+    write_policy(only_tap / "tap_normal.npz", hand="locked")
+    with pytest.raises(synthesis.SynthesisError, match="missing checkpoint .*swipe.npz"):
+        _run(log, tmp_path / "o", only_tap)
+    assert not (tmp_path / "o").exists()
+
+
+def test_bad_log_writes_nothing_and_exits_non_zero(tmp_path, ckpts, capsys):
+    bad = tmp_path / "bad.json"
+    doc = json.loads(json.dumps(LOG))
+    doc["episodes"][0]["events"][0]["x"] = 5000
+    bad.write_text(json.dumps(doc))
+    rc = cli.main(["synthesize", str(bad), "--runs", "2", "--out", str(tmp_path / "o"),
+                   "--checkpoints", str(ckpts), "--quiet"])
+    assert rc != 0
+    err = capsys.readouterr().err
+    assert "bad.json" in err and "two" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_help_explains_every_option(capsys):
+    with pytest.raises(SystemExit) as e:
+        cli.main(["synthesize", "--help"])
+    assert e.value.code == 0
+    text = capsys.readouterr().out
+    for opt in ("--runs", "--style", "--seed", "--posture", "--out", "LOG"):
+        assert opt in text
