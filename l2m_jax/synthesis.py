@@ -14,7 +14,6 @@ per run), ``trajectories.npz``, ``summary.json`` and PNG figures (:mod:`l2m_jax.
 from __future__ import annotations
 
 import dataclasses
-import json
 import multiprocessing as mp
 import os
 import time
@@ -24,7 +23,7 @@ import numpy as np
 
 from l2m_jax import plan as plan_lib
 from l2m_jax.logs import Episode, LogError, read_log
-from l2m_jax.policy import Policy, PolicyError, load as load_policy
+from l2m_jax.policy import PolicyError, load as load_policy
 
 PACKAGE_CHECKPOINTS = Path(__file__).resolve().parent.parent / "checkpoints"
 STYLES = ("fast", "normal", "accurate")

@@ -40,7 +40,7 @@ def _run(log, out, ckpts, seed=0, runs=3):
 
 
 def test_outputs(log, ckpts, tmp_path):
-    summary = _run(log, tmp_path / "o", ckpts)
+    _run(log, tmp_path / "o", ckpts)
     out = tmp_path / "o"
     for f in ("events.parquet", "runs.parquet", "trajectories.npz", "summary.json",
               "paths_3d.png", "contacts_heatmap.png", "speed_profiles.png", "distributions.png"):

@@ -1,0 +1,115 @@
+"""Shared plumbing of the evaluation experiments: options, runners per style, outputs."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from l2m_jax import policy as policy_lib
+from l2m_jax.runner import Runner, Task
+from l2m_jax.synthesis import PACKAGE_CHECKPOINTS, SynthesisError, find_checkpoint
+
+STYLES = ("accurate", "normal", "fast")
+
+
+def parser(name: str, doc: str, styles=STYLES, runs=200) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=f"python -m experiments.{name}", description=doc)
+    p.add_argument("--styles", nargs="+", default=list(styles), choices=STYLES,
+                   help="tap styles to evaluate (missing checkpoints are reported and skipped)")
+    p.add_argument("--runs", type=int, default=runs, help=f"repetitions per condition ({runs})")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--posture", choices=("flat", "handheld"), default="flat")
+    p.add_argument("--checkpoints", type=Path, default=PACKAGE_CHECKPOINTS)
+    p.add_argument("--out", type=Path, default=Path("out") / name, help="output folder")
+    return p
+
+
+def runners(args, operators=("tap",)) -> tuple[dict, dict]:
+    """Runner per available style, and a note per style that could not be loaded."""
+    out, missing = {}, {}
+    for style in args.styles:
+        try:
+            pols = {"tap": policy_lib.load(find_checkpoint("tap", style, args.posture,
+                                                           args.checkpoints))}
+            if "swipe" in operators:
+                pols["swipe"] = policy_lib.load(find_checkpoint("swipe", None, args.posture,
+                                                                args.checkpoints))
+        except (SynthesisError, policy_lib.PolicyError) as e:
+            missing[style] = str(e)
+            print(f"skipping style {style}: {e}", file=sys.stderr)
+            continue
+        out[style] = Runner(pols)
+    return out, missing
+
+
+def tap_from(runner: Runner, rng, start_mm, target_mm, width_mm, start_width_mm=14.0,
+             box_mm=None):
+    """Tap a start button, then the target from where that ended (lift-off -> contact).
+
+    Returns None if the start tap failed, else a dict with the movement time (first touch-up
+    after the start to the first touch-down), the contact point, hit, and the trajectory of the
+    second movement."""
+    traj0, state, out0 = runner.run(Task("tap", tuple(start_mm), start_width_mm), rng=rng)
+    if not out0.success:
+        return None
+    traj, end, out = runner.run(Task("tap", tuple(target_mm), width_mm, box_mm=box_mm), state,
+                                rng=rng)
+    ups = np.flatnonzero(traj.touch_up)
+    lift = int(ups[0]) if ups.size else None
+    downs = np.flatnonzero(traj.touch_down)
+    down = next((int(d) for d in downs if lift is not None and d > lift), None)
+    res = {"success": bool(out.success), "errors": int(out.errors), "traj": traj,
+           "movement_time_s": np.nan, "contact_mm": (np.nan, np.nan), "hit": False,
+           "liftoff_step": lift, "contact_step": down}
+    if lift is not None and down is not None:
+        p = traj.point_mm[down]
+        res["movement_time_s"] = (down - lift) * runner.config.ctrl_dt
+        res["contact_mm"] = (float(p[0]), float(p[1]))
+        if box_mm is not None:
+            x0, y0, x1, y1 = box_mm
+            res["hit"] = bool(x0 <= p[0] <= x1 and y0 <= p[1] <= y1)
+        else:
+            res["hit"] = bool(np.hypot(*(np.asarray(p) - target_mm)) <= width_mm / 2)
+    return res
+
+
+def provenance(runners_: dict) -> dict:
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                                text=True).stdout.strip()
+    except Exception:
+        commit = "unknown"
+    return {"commit": commit, "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "checkpoints": {s: {"path": r.policies["tap"].path,
+                                "record": r.policies["tap"].meta.get("record", {})}
+                            for s, r in runners_.items()}}
+
+
+def write(out: Path, name: str, doc: dict) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"{name}.json"
+    path.write_text(json.dumps(doc, indent=1, default=_default))
+    return path
+
+
+def _default(o):
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.floating,)):
+        return None if np.isnan(o) else float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return str(o)
+
+
+def plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as p
+    return p

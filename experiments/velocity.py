@@ -1,0 +1,74 @@
+"""Movement dynamics: fingertip speed profiles of taps on a 10 mm button (mean and 2.5-97.5 %
+band over runs, time-normalised from lift-off to contact), tap phases (lift-off, pointing,
+touch-down) and the similarity to the minimum-jerk profile of the same amplitude and duration.
+
+    python -m experiments.velocity [--styles accurate normal fast] [--runs 200]
+"""
+
+import numpy as np
+
+from experiments import _common as C
+from l2m_jax import touch
+from l2m_jax.analysis import velocity as V
+
+START_MM = (0.0, 35.0)
+TARGET_MM = (0.0, -15.0)
+
+
+def main(argv=None) -> int:
+    p = C.parser("velocity", __doc__.split("\n\n")[0])
+    args = p.parse_args(argv)
+    runners, missing = C.runners(args)
+    out, bands = {}, {}
+    for style, runner in runners.items():
+        rng = np.random.default_rng([args.seed, C.STYLES.index(style)])
+        profiles, sims, phases = [], [], []
+        dt = runner.config.ctrl_dt
+        for _ in range(args.runs):
+            res = C.tap_from(runner, rng, START_MM, TARGET_MM, 10.0)
+            if res is None or res["liftoff_step"] is None or res["contact_step"] is None:
+                continue
+            a, b = res["liftoff_step"], res["contact_step"] + 1
+            seg = res["traj"].tip[a:b]
+            if len(seg) < 4:
+                continue
+            sp = V.speed(seg, dt)
+            profiles.append(V.time_normalise(sp))
+            sims.append(V.similarity_to_minimum_jerk(sp, dt))
+            h = touch.to_phone(seg, runner.screen)[:, 2]
+            ph = V.phases(sp, h, dt)
+            phases.append(ph)
+        if not profiles:
+            out[style] = {"n": 0}
+            continue
+        mean, lo, hi = V.mean_band(np.asarray(profiles))
+        bands[style] = (mean, lo, hi)
+        out[style] = {
+            "n": len(profiles),
+            "min_jerk_corr_median": float(np.median([s.corr for s in sims])),
+            "min_jerk_nrmse_median": float(np.median([s.nrmse for s in sims])),
+            "peak_time_fraction_median": float(np.median([s.peak_time_fraction for s in sims])),
+            "peak_speed_mps_median": float(np.median([np.max(p) for p in profiles])),
+            "phases_s_median": {k: float(np.nanmedian([x.durations[k] for x in phases]))
+                                for k in ("lift_off", "pointing", "touch_down")},
+        }
+    plt = C.plt()
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    for style, (mean, lo, hi) in bands.items():
+        x = np.linspace(0, 1, len(mean))
+        ax.plot(x, mean, label=style)
+        ax.fill_between(x, lo, hi, alpha=0.2)
+    ax.set_xlabel("normalised time (lift-off to contact)")
+    ax.set_ylabel("fingertip speed (m/s)")
+    ax.legend()
+    fig.tight_layout()
+    args.out.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.out / "velocity.png", dpi=120)
+    path = C.write(args.out, "velocity", {"styles": out, "missing_styles": missing,
+                                          "runs": args.runs, **C.provenance(runners)})
+    print(f"wrote {path} and velocity.png")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,48 @@
+"""Each evaluation experiment runs end-to-end at tiny size and writes its JSON and figure."""
+
+import json
+
+import pytest
+
+from policies import write_policy
+
+
+@pytest.fixture(scope="module")
+def ckpts(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ck")
+    write_policy(d / "tap_normal.npz", hand="locked", seed=5)
+    write_policy(d / "tap_fast.npz", hand="locked", seed=6, style="fast")
+    return d
+
+
+@pytest.mark.parametrize("name,extra,figure", [
+    ("fitts", ["--sizes", "6", "12"], "fitts.png"),
+    ("ffitts_1d", ["--amplitudes", "20", "--widths", "4.8", "7.2"], "ffitts_1d.png"),
+    ("endpoints", [], "endpoints.png"),
+    ("velocity", [], "velocity.png"),
+    ("effort", [], "effort.png"),
+    ("dtw", [], None),
+])
+def test_experiment_runs(name, extra, figure, ckpts, tmp_path):
+    import importlib
+    mod = importlib.import_module(f"experiments.{name}")
+    styles = ["fast"] if name == "ffitts_1d" else ["normal", "accurate"]
+    rc = mod.main(["--runs", "2", "--styles", *styles, "--checkpoints", str(ckpts),
+                   "--out", str(tmp_path), *extra])
+    assert rc == 0
+    doc = json.loads((tmp_path / f"{name}.json").read_text())
+    assert doc["runs"] == 2 and "commit" in doc
+    if name != "ffitts_1d":
+        assert "accurate" in doc["missing_styles"]          # no tap_accurate checkpoint here
+    if figure:
+        assert (tmp_path / figure).stat().st_size > 1000
+
+
+def test_aitw_demo_runs(ckpts, tmp_path):
+    from experiments import aitw_demo
+    rc = aitw_demo.main(["--runs", "2", "--checkpoints", str(ckpts), "--out", str(tmp_path),
+                         "--workers", "1"])
+    assert rc == 0
+    doc = json.loads((tmp_path / "aitw_demo.json").read_text())
+    ep = doc["episodes"]["sample_episode_clock"]
+    assert ep["events"] == 8 and 0.0 <= ep["error_rate"]["mean"] <= 1.0

@@ -1,0 +1,21 @@
+"""The evaluation notebook executes (small run counts) and shows every figure."""
+
+import os
+from pathlib import Path
+
+import nbformat
+from nbclient import NotebookClient
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_evaluation_notebook_executes(tmp_path, monkeypatch):
+    monkeypatch.setenv("L2M_NOTEBOOK_RUNS", "2")
+    monkeypatch.setenv("L2M_NOTEBOOK_OUT", str(tmp_path))
+    nb = nbformat.read(ROOT / "docs" / "evaluation.ipynb", as_version=4)
+    NotebookClient(nb, timeout=900, kernel_name="python3",
+                   resources={"metadata": {"path": str(ROOT)}}).execute()
+    images = sum(1 for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+                 if "image/png" in o.get("data", {}))
+    assert images >= 6
+    assert (tmp_path / "fitts" / "fitts.json").exists()
