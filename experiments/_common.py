@@ -17,6 +17,11 @@ from l2m_jax.synthesis import PACKAGE_CHECKPOINTS, SynthesisError, find_checkpoi
 
 STYLES = ("accurate", "normal", "fast")
 
+# The single-tap studies (endpoints, velocity, effort, dtw): tap a start button, then a 10 mm
+# target 50 mm further down the screen (phone frame, mm).
+START_MM = (0.0, 35.0)
+TARGET_MM = (0.0, -15.0)
+
 
 def parser(name: str, doc: str, styles=STYLES, runs=200) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=f"python -m experiments.{name}", description=doc)

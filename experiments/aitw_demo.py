@@ -7,7 +7,6 @@ distributions of error rate, duration and effort.
 import argparse
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from experiments import _common as C
@@ -30,7 +29,7 @@ def main(argv=None) -> int:
         opts = synthesis.Options(runs=args.runs, seed=args.seed, style=args.style,
                                  checkpoints=args.checkpoints, workers=args.workers)
         try:
-            s = synthesis.synthesize(log, args.out / name, opts, progress=False,
+            synthesis.synthesize(log, args.out / name, opts, progress=False,
                                      echo=lambda t: None)
         except synthesis.SynthesisError as e:
             doc[name] = {"error": str(e)}

@@ -12,8 +12,7 @@ from experiments import _common as C
 from l2m_jax import touch
 from l2m_jax.analysis import dtw as D
 
-START_MM = (0.0, 35.0)
-TARGET_MM = (0.0, -15.0)
+START_MM, TARGET_MM = C.START_MM, C.TARGET_MM
 
 
 def main(argv=None) -> int:

@@ -9,8 +9,7 @@ import numpy as np
 from experiments import _common as C
 from l2m_jax.analysis import stats
 
-START_MM = (0.0, 35.0)
-TARGET_MM = (0.0, -15.0)
+START_MM, TARGET_MM = C.START_MM, C.TARGET_MM
 
 
 def main(argv=None) -> int:

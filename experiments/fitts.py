@@ -10,7 +10,7 @@ import numpy as np
 from experiments import _common as C
 from l2m_jax.analysis import fitts, stats
 
-START_MM = (0.0, 35.0)
+START_MM = C.START_MM
 
 
 def main(argv=None) -> int:

@@ -72,11 +72,15 @@ _WORKER: dict = {}
 
 def _runner_for(style: str, posture: str, opts: Options, need_swipe: bool):
     from l2m_jax.runner import Runner
-    key = (style, posture, need_swipe)
+    paths = [find_checkpoint("tap", style, posture, opts.checkpoints)]
+    if need_swipe:
+        paths.append(find_checkpoint("swipe", None, posture, opts.checkpoints))
+    # cached per process, keyed by the files themselves (path and modification time)
+    key = tuple((str(p.resolve()), p.stat().st_mtime_ns) for p in paths)
     if key not in _WORKER:
-        pols = {"tap": load_policy(find_checkpoint("tap", style, posture, opts.checkpoints))}
+        pols = {"tap": load_policy(paths[0])}
         if need_swipe:
-            pols["swipe"] = load_policy(find_checkpoint("swipe", None, posture, opts.checkpoints))
+            pols["swipe"] = load_policy(paths[1])
         _WORKER[key] = Runner(pols)
     return _WORKER[key]
 
@@ -128,6 +132,17 @@ def run_once(plan, episode_index: int, run: int, opts: Options, posture: str) ->
     mirror = None
     episodes = _WORKER.get("episodes")
     emu = make_emulator(opts.emulator, episodes[episode_index] if episodes else None, opts.on_miss)
+
+    def record(traj, t0):
+        """Append one movement's records (and send its touches to the emulator)."""
+        if mirror is not None:
+            mirror.feed(traj.in_contact, traj.point_mm, step0=t0)
+        tips.append(traj.tip)
+        contacts.append(traj.point_mm)
+        if run < opts.keep_joint_runs:
+            joints.append(traj.qpos)
+            acts.append(traj.act)
+        return t0 + len(traj.t)
     for k, op in enumerate(plan.operators):
         runner = _runner_for(op.style, posture, opts, need_swipe)
         if emu is not None and mirror is None:
@@ -149,27 +164,13 @@ def run_once(plan, episode_index: int, run: int, opts: Options, posture: str) ->
                     "target_source": op.source, "start_s": t0 * runner.config.ctrl_dt})
         rows.append(row)
         bounds.append((t0, t0 + len(traj.t)))
-        if mirror is not None:
-            mirror.feed(traj.in_contact, traj.point_mm, step0=t0)
-        t0 += len(traj.t)
-        tips.append(traj.tip)
-        contacts.append(traj.point_mm)
-        if run < opts.keep_joint_runs:
-            joints.append(traj.qpos)
-            acts.append(traj.act)
+        t0 = record(traj, t0)
         if opts.rest and k < len(plan.operators) - 1:
             rest_mm = scene.rest_point_mm(posture, k)
             rtraj, state, _ = runner.run(Task("tap", rest_mm, 10.0), state, rng=rng,
                                          max_steps=int(round(opts.rest_seconds / runner.config.ctrl_dt)),
                                          stop_on_success=False)
-            if mirror is not None:
-                mirror.feed(rtraj.in_contact, rtraj.point_mm, step0=t0)
-            t0 += len(rtraj.t)
-            tips.append(rtraj.tip)
-            contacts.append(rtraj.point_mm)
-            if run < opts.keep_joint_runs:
-                joints.append(rtraj.qpos)
-                acts.append(rtraj.act)
+            t0 = record(rtraj, t0)
     if mirror is not None:
         mirror.finish()
         for row, (a, b) in zip(rows, bounds):

@@ -1,6 +1,5 @@
 """The evaluation notebook executes (small run counts) and shows every figure."""
 
-import os
 from pathlib import Path
 
 import nbformat

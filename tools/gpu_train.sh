@@ -1,15 +1,20 @@
 #!/usr/bin/env bash
 # One training leg on the GPU host, resumable across machines (docs/gpu.md):
 #   tools/gpu_train.sh NAME MINUTES [train_tap args...]
-# If runs/NAME.tar.gz was carried along, the run continues from it (--resume); at the end the
+# If runs/NAME.tar.gz was carried along (or checkpoints/training/NAME.tar.gz is committed), the
+# run continues from it (--resume); at the end the
 # run directory is packed into $OUT/NAME.tar.gz (checkpoints, metrics.csv, policy.npz).
 set -u
 name=$1; minutes=$2; shift 2
 . tools/device_setup.sh || exit 1
 mkdir -p /tmp/runs
 resume=""
-if [ -f "runs/$name.tar.gz" ] && [ ! -d "/tmp/runs/$name" ]; then
-  tar -xzf "runs/$name.tar.gz" -C /tmp/runs && resume="--resume"
+packed=""
+for f in "runs/$name.tar.gz" "checkpoints/training/$name.tar.gz"; do
+  [ -f "$f" ] && { packed=$f; break; }
+done
+if [ -n "$packed" ] && [ ! -d "/tmp/runs/$name" ]; then
+  tar -xzf "$packed" -C /tmp/runs && resume="--resume"
 elif [ -d "/tmp/runs/$name/checkpoints" ]; then
   resume="--resume"
 fi
