@@ -32,6 +32,18 @@ SOLVERS = {
 }
 
 
+
+def time_two_calls(run, state):
+    """(first call incl. compilation, second call) wall times of ``run(state, key)`` in s."""
+    import jax
+    times = []
+    for seed in (1, 2):
+        t = time.perf_counter()
+        state = run(state, jax.random.PRNGKey(seed))
+        jax.block_until_ready(state.obs)
+        times.append(time.perf_counter() - t)
+    return times[0], times[1]
+
 def _git_commit() -> str:
     try:
         return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
@@ -68,14 +80,7 @@ def bench_mjx(hand: str, solver: str, impl: str, batch: int, steps: int) -> dict
 
     state = reset(jax.random.split(jax.random.PRNGKey(0), batch))
     jax.block_until_ready(state.obs)
-    t = time.perf_counter()
-    state = run(state, jax.random.PRNGKey(1))
-    jax.block_until_ready(state.obs)
-    compile_s = time.perf_counter() - t
-    t = time.perf_counter()
-    state = run(state, jax.random.PRNGKey(2))
-    jax.block_until_ready(state.obs)
-    run_s = time.perf_counter() - t
+    compile_s, run_s = time_two_calls(run, state)
     sps = batch * steps / run_s
     return {"hand": hand, "solver": solver, "impl": impl, "batch": batch, "steps": steps,
             "substeps": env.n_substeps, "compile_s": round(compile_s, 2),

@@ -37,6 +37,19 @@ def _synthesize_parser(sub):
                    help="synthesise only this episode (repeatable; default: all)")
     p.add_argument("--rest", action="store_true",
                    help="add the reference implementation's rest movement between actions")
+    p.add_argument("--backend", choices=("cpu", "mjx"), default="cpu",
+                   help="cpu: the CPU MuJoCo runner, one run at a time in worker processes "
+                        "(default); mjx: all runs batched on MJX, split over every local "
+                        "device -- for GPUs")
+    p.add_argument("--devices", type=int, default=None,
+                   help="--backend mjx: local devices to use (default all)")
+    p.add_argument("--per-episode", action="store_true",
+                   help="write each episode to its own folder OUT/<episode id>/ as soon as it is "
+                        "done; a rerun skips episodes whose summary.json exists (resumable "
+                        "corpus-scale runs)")
+    p.add_argument("--shard", default=None, metavar="K/N",
+                   help="with --per-episode: only every N-th episode starting at K (0-based), "
+                        "to split a corpus over processes or hosts (docs/scaling.md)")
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes (default: one per core, at most 8)")
     p.add_argument("--checkpoints", type=Path, default=None,
@@ -66,10 +79,16 @@ def cmd_synthesize(args) -> int:
     opts = synthesis.Options(runs=args.runs, style=args.style, seed=args.seed,
                              posture=args.posture, rest=args.rest, workers=args.workers,
                              emulator=args.emulator, on_miss=args.on_miss,
-                             episodes=tuple(args.episode) if args.episode else None)
+                             episodes=tuple(args.episode) if args.episode else None,
+                             backend=args.backend, devices=args.devices)
     if args.checkpoints is not None:
         opts.checkpoints = args.checkpoints
+    if args.shard and not args.per_episode:
+        print("error: --shard needs --per-episode", file=sys.stderr)
+        return 2
     try:
+        if args.per_episode:
+            return _per_episode(args, out, opts)
         summary = synthesis.synthesize(args.log, out, opts, progress=not args.quiet)
     except (LogError, synthesis.SynthesisError, PolicyError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
@@ -87,6 +106,43 @@ def cmd_synthesize(args) -> int:
                   f"frames/s with {info['gl']})")
     print(f"\noutputs in {out}/")
     return 0
+
+
+def _per_episode(args, out, opts) -> int:
+    """Stream a corpus: one output folder per episode, skipping finished ones."""
+    import dataclasses
+    from l2m_jax import synthesis
+    from l2m_jax.logs import read_log
+
+    k, n = 0, 1
+    if args.shard:
+        try:
+            k, n = (int(v) for v in args.shard.split("/"))
+            assert 0 <= k < n
+        except (ValueError, AssertionError):
+            print(f"error: --shard {args.shard!r}: expected K/N with 0 <= K < N", file=sys.stderr)
+            return 2
+    ids = [e.episode_id for e in read_log(args.log)]
+    if opts.episodes:
+        ids = [i for i in ids if i in opts.episodes]
+    mine = ids[k::n]
+    done = skipped = 0
+    for i, eid in enumerate(mine):
+        folder = out / _safe(eid)
+        if (folder / "summary.json").exists():
+            skipped += 1
+            continue
+        synthesis.synthesize(args.log, folder, dataclasses.replace(opts, episodes=(eid,)),
+                             progress=not args.quiet, echo=print)
+        done += 1
+        print(f"[{i + 1}/{len(mine)}] episode {eid} -> {folder}/", flush=True)
+    print(f"\n{done} episode(s) synthesised, {skipped} already done, shard {k}/{n} of "
+          f"{len(ids)} episode(s); outputs in {out}/")
+    return 0
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in str(name)) or "episode"
 
 
 def _first_runs(out, n_episodes):

@@ -184,6 +184,13 @@ class TouchEnv:
                      metrics=_zero_metrics(), info=info)
 
     def step(self, state: State, action: jax.Array) -> State:
+        stepped, aux = self.advance(state, action)
+        return self._maybe_restart(stepped, aux["done"], aux["success"] & aux["finite"],
+                                   aux["k_reset"], aux["k_chain"])
+
+    def advance(self, state: State, action: jax.Array):
+        """One control step without the restart of ended episodes (:meth:`step` adds it).
+        Returns the new state and a dict of what happened (touch reading, events)."""
         cfg, idx = self.config, self.index
         info = state.info
         rng, k_noise, k_reset, k_chain = jax.random.split(info["rng"], 4)
@@ -251,7 +258,10 @@ class TouchEnv:
         stepped = State(data=data, obs=jnp.zeros_like(state.obs), reward=r,
                         done=done.astype(jnp.float32), metrics=metrics, info=new_info)
         stepped = stepped.replace(obs=self._observation(data, new_info, t.state))
-        return self._maybe_restart(stepped, done, ev["success"] & finite, k_reset, k_chain)
+        aux = {"done": done, "success": ev["success"], "finite": finite, "touch": t,
+               "oob": ev["oob"], "swipe_broken": ev["swipe_broken"], "timeout": ev["timeout"],
+               "k_reset": k_reset, "k_chain": k_chain}
+        return stepped, aux
 
     # ---------------------------------------------------------------- pieces
     def _physics(self, data, ctrl):

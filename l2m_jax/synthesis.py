@@ -62,6 +62,8 @@ class Options:
     checkpoints: Path = PACKAGE_CHECKPOINTS
     default_target_mm: float = 10.0
     episodes: tuple[str, ...] | None = None   # synthesise only these episode ids
+    backend: str = "cpu"              # cpu: CPU runner, one run at a time | mjx: batched on MJX
+    devices: int | None = None        # mjx: local devices to split the runs over (default all)
     emulator: str | None = None       # None | "aitw" | "prototype:PATH"
     on_miss: str = "retry"            # AitW replay: a miss keeps the screen ("retry") or ends
 
@@ -241,6 +243,18 @@ def synthesize(log: str | Path, out: str | Path, opts: Options, *, progress: boo
         make_emulator(opts.emulator, ep, opts.on_miss)
     _WORKER["episodes"] = episodes           # inherited by forked workers
     out = Path(out)
+    if opts.backend == "mjx":
+        if opts.emulator or opts.rest:
+            raise SynthesisError("--backend mjx does not drive emulators or rest movements yet; "
+                                 "use --backend cpu")
+        out.mkdir(parents=True, exist_ok=True)
+        results = synthesize_batched(plans, opts, progress)
+        summary = outputs.write_all(out, log, episodes, plans, results, used, opts,
+                                    time.time() - t_start, f"mjx x{opts.devices or 'all'}")
+        echo(outputs.summary_table(summary))
+        return summary
+    if opts.backend != "cpu":
+        raise SynthesisError(f"unknown backend {opts.backend!r}: cpu or mjx")
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(p, ei, r, opts, posture) for ei, (p, posture) in enumerate(plans)
             for r in range(opts.runs)]
@@ -264,6 +278,68 @@ def synthesize(log: str | Path, out: str | Path, opts: Options, *, progress: boo
                                 workers)
     echo(outputs.summary_table(summary))
     return summary
+
+
+def synthesize_batched(plans, opts: Options, progress: bool) -> list[dict]:
+    """All runs of each episode at once on MJX (:mod:`l2m_jax.batched`), same result layout as
+    :func:`run_once`."""
+    import jax
+    from l2m_jax import measures
+    from l2m_jax.batched import BatchedRunner
+
+    results = []
+    bar = _progress(sum(len(p.operators) for p, _ in plans), progress)
+    for ei, (plan, posture) in enumerate(plans):
+        styles = {op.style for op in plan.operators if op.kind == "tap"} or {opts.style or "normal"}
+        need_swipe = any(op.kind == "swipe" for op in plan.operators)
+        runners = {}
+        for style in styles:
+            pols = {"tap": load_policy(find_checkpoint("tap", style, posture, opts.checkpoints))}
+            if need_swipe:
+                pols["swipe"] = load_policy(find_checkpoint("swipe", None, posture, opts.checkpoints))
+            runners[style] = BatchedRunner(pols, devices=opts.devices)
+        r0 = next(iter(runners.values()))
+        keys = jax.vmap(lambda r: jax.random.fold_in(jax.random.fold_in(
+            jax.random.PRNGKey(opts.seed), ei), r))(jax.numpy.arange(opts.runs))
+        state = r0.rest_states(keys)
+        per_run = [{"rows": [], "tip": [], "bounds": [], "contact": [], "qpos": [], "act": [],
+                    "per_muscle": None, "episode_index": ei, "run": r} for r in range(opts.runs)]
+        t0 = np.zeros(opts.runs, int)
+        in_contact = np.zeros(opts.runs, bool)
+        for k, op in enumerate(plan.operators):
+            br = runners.get(op.style, r0)
+            task = _task(op)
+            state, trajs, outs = br.run(task, state)
+            reset = np.array([o.reason in ("out_of_bounds", "nonfinite") for o in outs])
+            if reset.any():
+                state = br.reset_where(state, jax.numpy.asarray(reset))
+            for r, (traj, o) in enumerate(zip(trajs, outs)):
+                row, pm = measures.event_measures(traj, o, task, br.screen, br.config.ctrl_dt,
+                                                  br.index.fmax, br.index.free_actuators,
+                                                  bool(in_contact[r]))
+                row.update({"episode": plan.episode_id, "run": r, "event": k, "step": op.event_step,
+                            "event_kind": op.event_kind or op.kind, "style": op.style,
+                            "target_source": op.source, "start_s": t0[r] * br.config.ctrl_dt})
+                res = per_run[r]
+                res["rows"].append(row)
+                res["per_muscle"] = pm if res["per_muscle"] is None else res["per_muscle"] + pm
+                res["bounds"].append((int(t0[r]), int(t0[r]) + len(traj.t)))
+                t0[r] += len(traj.t)
+                res["tip"].append(traj.tip)
+                res["contact"].append(traj.point_mm)
+                if r < opts.keep_joint_runs:
+                    res["qpos"].append(traj.qpos)
+                    res["act"].append(traj.act)
+                in_contact[r] = bool(traj.in_contact[-1]) if len(traj.in_contact) and not reset[r] else False
+            bar.update(1)
+        for res in per_run:
+            res["tip"] = np.concatenate(res["tip"])
+            res["contact"] = np.concatenate(res["contact"])
+            res["qpos"] = np.concatenate(res["qpos"]) if res["qpos"] else None
+            res["act"] = np.concatenate(res["act"]) if res["act"] else None
+        results.extend(per_run)
+    bar.close()
+    return results
 
 
 def _progress(total: int, enabled: bool):

@@ -1,9 +1,9 @@
 """PPO on the MJX touch environment, built from Brax's PPO modules, readable top to bottom.
 
 We use Brax's own pieces -- ``brax.training.agents.ppo.networks`` (policy and value MLPs),
-``brax.training.agents.ppo.losses.compute_ppo_loss`` (clipped PPO + GAE), ``acting.generate_unroll``
-(rollouts), ``acme.running_statistics`` (observation normalisation) -- and write the outer loop
-ourselves, because the Log2Motion training needs three things ``brax...ppo.train`` cannot do:
+``brax.training.agents.ppo.losses.compute_ppo_loss`` (clipped PPO + GAE), ``types.Transition``,
+``acme.running_statistics`` (observation normalisation) -- and write the rollout and the outer
+loop ourselves, because the Log2Motion training needs things ``brax...ppo.train`` cannot do:
 
 1. the curriculum: between iterations the switch rule (:func:`l2m_jax.curriculum.advance`)
    reads the success rate over a window and writes the new level into the environment state
@@ -12,7 +12,9 @@ ourselves, because the Log2Motion training needs three things ``brax...ppo.train
    curriculum level and window, PRNG key) is checkpointed with orbax every few minutes, so a
    run cut off on the GPU host continues where it stopped;
 3. the progress a researcher needs: steps/s, success rate, errors per success, movement time and
-   stage, printed and written as CSV (and TensorBoard scalars when tensorboardX is installed).
+   stage, printed and written as CSV (and TensorBoard scalars when tensorboardX is installed);
+4. data parallelism over local devices that gives the same result as one device (per-environment
+   policy noise, environments stepped per device with shard_map, SGD sharded by jit).
 """
 
 from __future__ import annotations
@@ -27,14 +29,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
-from brax.training import acting, gradients
+from brax.training import gradients, types
 from brax.training.acme import running_statistics, specs
 from brax.training.agents.ppo import losses as ppo_losses
 from brax.training.agents.ppo import networks as ppo_networks
 from flax import linen, struct
 from ml_collections import config_dict
 
-from l2m_jax import curriculum
+from l2m_jax import curriculum, parallel
 from l2m_jax.train import checkpoint as ckpt
 
 
@@ -77,7 +79,7 @@ class TrainState:
 
 
 class VmapEnv:
-    """The environment vmapped over a leading batch axis (what Brax's acting code expects)."""
+    """The environment vmapped over a leading batch axis."""
 
     def __init__(self, env):
         self.env = env
@@ -108,12 +110,26 @@ class Trainer:
 
     env: Any
     cfg: config_dict.ConfigDict
+    devices: int | None = None     # data-parallel over this many local devices (None: all)
     trace_count: int = 0           # how many times the training step was traced (tests)
 
     def __post_init__(self):
         cfg = self.cfg
         if (cfg.batch_size * cfg.num_minibatches) % cfg.num_envs:
             raise ValueError("batch_size * num_minibatches must be a multiple of num_envs")
+        # Data parallelism with JAX sharding: the environments are split over a 1-D device mesh
+        # and stepped per device (shard_map, :meth:`rollout`); the training state is replicated
+        # and the SGD on the sharded rollout batch is left to jit (GSPMD), which inserts the
+        # reductions: the maths is that of one device at the same total batch.
+        n = self.devices or jax.local_device_count()
+        if cfg.num_envs % n:
+            raise ValueError(f"num_envs ({cfg.num_envs}) must be a multiple of the number of "
+                             f"devices ({n})")
+        self.n_devices = n
+        self.mesh = parallel.data_mesh(n)
+        self.env_sharding = parallel.batch_sharding(self.mesh)
+        self.replicated = parallel.replicated(self.mesh)
+        self.env_ids = parallel.split_batch(jnp.arange(cfg.num_envs), self.mesh)
         self.unrolls_per_iter = cfg.batch_size * cfg.num_minibatches // cfg.num_envs
         self.steps_per_iter = cfg.batch_size * cfg.num_minibatches * cfg.unroll_length
         total_iters = int(np.ceil(cfg.total_steps / self.steps_per_iter))
@@ -128,7 +144,10 @@ class Trainer:
             clipping_epsilon=cfg.clipping_epsilon, normalize_advantage=True)
         self._loss_and_grad = gradients.loss_and_pgrad(loss_fn, pmap_axis_name=None, has_aux=True)
         self.batched = VmapEnv(self.env)
-        self.reset_fn = jax.jit(self.batched.reset)
+        P = jax.sharding.PartitionSpec
+        # per device like the rollouts, so that the environment state keeps one layout
+        self.reset_fn = jax.jit(parallel.per_device(self.batched.reset, self.mesh,
+                                                    P("data"), P("data")))
         self.train_fn = jax.jit(self._train_iterations, donate_argnums=(0, 1))
 
     # --------------------------------------------------------------- state
@@ -138,13 +157,53 @@ class Trainer:
         params = ppo_losses.PPONetworkParams(policy=self.networks.policy_network.init(k_pol),
                                              value=self.networks.value_network.init(k_val))
         obs_spec = specs.Array((self.env.observation_size,), jnp.dtype("float32"))
-        return TrainState(params=params, opt_state=self.optimizer.init(params),
-                          normalizer=running_statistics.init_state(obs_spec),
-                          iteration=jnp.zeros((), jnp.int32), key=key)
+        ts = TrainState(params=params, opt_state=self.optimizer.init(params),
+                        normalizer=running_statistics.init_state(obs_spec),
+                        iteration=jnp.zeros((), jnp.int32), key=key)
+        return self.place(ts)
+
+    def place(self, ts: TrainState) -> TrainState:
+        """Put a training state where this trainer keeps it (replicated over its devices)."""
+        return ts if self.replicated is None else jax.device_put(ts, self.replicated)
 
     def reset_envs(self, key, level: int):
-        state = self.reset_fn(jax.random.split(key, self.cfg.num_envs))
+        state = self.reset_fn(parallel.split_batch(jax.random.split(key, self.cfg.num_envs),
+                                                   self.mesh))
         return set_level(state, level)
+
+    # --------------------------------------------------------------- rollouts
+    EXTRA = ("truncation", "ep_done", "ep_success", "ep_errors", "ep_length", "ep_return",
+             "ep_nonfinite", "ep_timeout")
+
+    def _unroll(self, env_state, env_ids, policy_params, key):
+        """``unrolls_per_iter x unroll_length`` steps of every environment. The policy's
+        sampling noise is drawn per environment from ``fold_in(step key, environment id)``, so a
+        rollout does not depend on how the environments are split over devices."""
+        policy = self.make_policy(policy_params)
+
+        def step(s, k):
+            keys = jax.vmap(lambda i: jax.random.fold_in(k, i))(env_ids)
+            actions, extras = jax.vmap(policy)(s.obs, keys)
+            ns = self.batched.step(s, actions)
+            return ns, types.Transition(
+                observation=s.obs, action=actions, reward=ns.reward, discount=1 - ns.done,
+                next_observation=ns.obs,
+                extras={"policy_extras": extras,
+                        "state_extras": {x: ns.info[x] for x in self.EXTRA}})
+
+        def unroll(s, k):
+            return jax.lax.scan(step, s, jax.random.split(k, self.cfg.unroll_length))
+
+        return jax.lax.scan(unroll, env_state, jax.random.split(key, self.unrolls_per_iter))
+
+    def rollout(self, env_state, policy_params, key):
+        """Rollouts, each device stepping its own environments (shard_map: no communication)."""
+        P = jax.sharding.PartitionSpec
+        f = parallel.per_device(self._unroll, self.mesh,
+                                in_specs=(P("data"), P("data"), P(), P()),
+                                out_specs=(P("data"), P(None, None, "data")))
+        env_state, data = f(env_state, self.env_ids, policy_params, key)
+        return (env_state, None), data
 
     # --------------------------------------------------------------- one iteration
     def _sgd(self, carry, _, data, normalizer):
@@ -170,19 +229,8 @@ class Trainer:
     def _iteration(self, carry, _):
         ts, env_state = carry
         key, k_unroll, k_sgd = jax.random.split(ts.key, 3)
-        policy = self.make_policy((ts.normalizer, ts.params.policy))
-        extra = ("truncation", "ep_done", "ep_success", "ep_errors", "ep_length",
-                 "ep_return", "ep_nonfinite", "ep_timeout")
-
-        def unroll(c, _):
-            s, k = c
-            k, k_next = jax.random.split(k)
-            s, data = acting.generate_unroll(self.batched, s, policy, k, self.cfg.unroll_length,
-                                             extra_fields=extra)
-            return (s, k_next), data
-
-        (env_state, _), data = jax.lax.scan(unroll, (env_state, k_unroll), None,
-                                            length=self.unrolls_per_iter)
+        (env_state, _), data = self.rollout(env_state, (ts.normalizer, ts.params.policy),
+                                            k_unroll)
         # [U, T, E, ...] -> [U*E, T, ...]
         data = jax.tree_util.tree_map(lambda x: jnp.swapaxes(x, 1, 2), data)
         data = jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[2:]), data)
@@ -222,7 +270,7 @@ class Trainer:
 def set_level(env_state, level: int):
     """Write the curriculum level into a batched environment state (no retrace: same shape)."""
     info = dict(env_state.info)
-    info["level"] = jnp.full_like(info["level"], level)
+    info["level"] = info["level"] * 0 + jnp.asarray(level, info["level"].dtype)  # keeps sharding
     return env_state.replace(info=info)
 
 
@@ -256,6 +304,7 @@ class Curriculum:
 
 
 def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool = False,
+          devices: int | None = None,
           init_params=None, progress: Callable[[dict], None] | None = None,
           max_seconds: float | None = None, on_checkpoint: Callable | None = None,
           level: int | None = None) -> dict:
@@ -269,11 +318,12 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
         GPU runs that may be cut off.
       on_checkpoint: called as ``on_checkpoint(trainer, train_state, summary)`` after each save.
       level: start at this curriculum level (overrides the config's and a resumed run's).
+      devices: local devices to train on, data-parallel (default: all).
     Returns a summary dict.
     """
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
-    trainer = Trainer(env, cfg)
+    trainer = Trainer(env, cfg, devices=devices)
     env_cfg = env.config
     cur = Curriculum(level=int(env_cfg.curriculum.start_level), n_levels=len(env.levels),
                      threshold=float(env_cfg.curriculum.threshold),
@@ -294,6 +344,7 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
         normalizer, policy, value = init_params
         ts = ts.replace(normalizer=normalizer,
                         params=ts.params.replace(policy=policy, value=value))
+    ts = trainer.place(ts)
     if level is not None:
         if not 0 <= level < len(env.levels):
             raise ValueError(f"level {level} outside the curriculum's 0..{len(env.levels) - 1}")

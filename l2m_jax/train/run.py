@@ -37,6 +37,8 @@ def parser(operator: str) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--num-envs", type=int, default=None, help="parallel environments")
     p.add_argument("--total-steps", type=float, default=None, help="environment steps in all")
+    p.add_argument("--devices", type=int, default=None,
+                   help="local devices (GPUs) to train on, data-parallel (default: all)")
     p.add_argument("--max-minutes", type=float, default=None,
                    help="stop (with a checkpoint) after this many minutes of wall time")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=OVERRIDE_HELP)
@@ -130,7 +132,8 @@ def main(operator: str, argv=None) -> int:
         init_params = load_params(args.init, env_cfg, ppo_cfg)
     env = env_lib.TouchEnv(env_cfg)
     print(f"l2m-jax training {name}: {env.action_size} driven muscles, obs {env.observation_size}, "
-          f"{ppo_cfg.num_envs} envs on {jax.devices()[0].device_kind} ({jax.default_backend()}), "
+          f"{ppo_cfg.num_envs} envs on {args.devices or jax.local_device_count()} x "
+          f"{jax.devices()[0].device_kind} ({jax.default_backend()}), "
           f"run dir {run_dir}", flush=True)
     (Path(run_dir)).mkdir(parents=True, exist_ok=True)
     ckpt_lib.write_json(Path(run_dir) / "config.json",
@@ -143,7 +146,7 @@ def main(operator: str, argv=None) -> int:
     out = ppo.train(env, ppo_cfg, run_dir, resume=args.resume, init_params=init_params,
                     progress=_progress,
                     max_seconds=args.max_minutes * 60 if args.max_minutes else None,
-                    on_checkpoint=on_checkpoint, level=args.level)
+                    on_checkpoint=on_checkpoint, level=args.level, devices=args.devices)
     print(f"done: {out['env_steps']:,} env steps, level {out['level']}, "
           f"finished={out['finished']}; policy at {Path(run_dir) / 'policy.npz'}", flush=True)
     return 0

@@ -1,0 +1,170 @@
+"""Batched synthesis on MJX: all repetitions of an episode as one vmapped computation, split
+over every local device (JAX sharding) when there are several.
+
+The CPU runner (:mod:`l2m_jax.runner`) performs one repetition at a time; here the N repetitions
+of an operator run together in the MJX environment (``TouchEnv.advance``: the same physics,
+control map, noise model, touch sensor and task events), with the exported policy evaluated in
+JAX. A world that has finished its operator is frozen until all have. The motor-noise draws come
+from each world's JAX key (seeded from ``(seed, episode, run)``), so the runs are statistically,
+not bitwise, equivalent to the CPU runner's; the same seed gives the same outputs.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from l2m_jax import parallel, touch
+from l2m_jax import env as env_lib
+from l2m_jax.policy import Policy
+from l2m_jax.runner import BodyState, Outcome, Task, Trajectory, _env_config
+
+REASONS = ("running", "success", "timeout", "out_of_bounds", "swipe_broken", "nonfinite")
+
+
+def _mlp(layers, mean, std, obs):
+    x = (obs - mean) / std
+    for i, (w, b) in enumerate(layers):
+        x = x @ w + b
+        if i < len(layers) - 1:
+            x = jax.nn.swish(x)
+    return jnp.tanh(x[..., : layers[-1][0].shape[1] // 2])
+
+
+class BatchedRunner:
+    """Runs motor operators for many worlds at once on MJX (GPU, or CPU for tests)."""
+
+    def __init__(self, policies: dict[str, Policy], devices: int | None = None):
+        first = next(iter(policies.values()))
+        base = _env_config(first.env_config)
+        self.envs, self.params = {}, {}
+        for op, pol in policies.items():
+            cfg = base.copy_and_resolve_references()
+            cfg.operator = op
+            self.envs[op] = env_lib.TouchEnv(cfg)
+            self.params[op] = (tuple((jnp.asarray(w), jnp.asarray(b)) for w, b in pol.layers),
+                               jnp.asarray(pol.obs_mean), jnp.asarray(pol.obs_std))
+        self.env = next(iter(self.envs.values()))
+        self.config = self.env.config
+        self.index = self.env.index
+        self.screen = self.env.screen
+        self.n_steps = self.env.n_steps
+        self.mesh = parallel.data_mesh(devices)
+        self.n_devices = devices or jax.local_device_count()
+        P = jax.sharding.PartitionSpec
+        self._reset = jax.jit(parallel.per_device(jax.vmap(self.env.reset), self.mesh,
+                                                  P("data"), P("data")))
+        self._rollouts = {op: jax.jit(parallel.per_device(      # each device its own worlds
+            functools.partial(self._rollout, op), self.mesh,
+            in_specs=(P("data"), P(), P(), P(), P()),
+            out_specs=(P("data"), P("data"), P(None, "data")))) for op in self.envs}
+
+    # ------------------------------------------------------------------ states
+    def rest_states(self, keys):
+        """Worlds at rest, one per key (each key seeds that world's motor noise)."""
+        if len(keys) % self.n_devices:
+            raise ValueError(f"{len(keys)} worlds do not split over {self.n_devices} devices")
+        return self._reset(parallel.split_batch(keys, self.mesh))
+
+    def reset_where(self, state, mask):
+        """Put the worlds in ``mask`` back at rest (after out-of-bounds / non-finite ends)."""
+        rest = self.env._rest
+        data = jax.tree_util.tree_map(
+            lambda x, r: jnp.where(mask.reshape((-1,) + (1,) * (x.ndim - 1)), r, x),
+            state.data, rest)
+        info = dict(state.info)
+        info["u"] = jnp.where(mask[:, None], jnp.asarray(self.env.rest_u), info["u"])
+        info["contact"] = jnp.where(mask, False, info["contact"])
+        tip0 = rest.site_xpos[self.index.fingertip_site]
+        info["tip_pos"] = jnp.where(mask[:, None], tip0, info["tip_pos"])
+        info["tip_vel"] = jnp.where(mask[:, None], 0.0, info["tip_vel"])
+        return state.replace(data=data, info=info)
+
+    # ------------------------------------------------------------------ one operator
+    def _rollout(self, op, state, params, target_mm, width_mm, end_mm):
+        env = self.envs[op]
+        layers, mean, std = params
+        n = state.obs.shape[0]
+        info = dict(state.info)
+        info.update({
+            "target_mm": jnp.broadcast_to(target_mm, (n, 2)), "width_mm": jnp.full((n,), width_mm),
+            "end_mm": jnp.broadcast_to(end_mm, (n, 2)), "phase": jnp.zeros((n,), jnp.int32),
+            "step": jnp.zeros((n,), jnp.int32), "errors": jnp.zeros((n,), jnp.int32),
+            "fatigue": jnp.zeros((n,)), "tip_acc": jnp.zeros((n, 3)),
+            "level": jnp.full((n,), len(env.levels) - 1, jnp.int32),
+        })
+        ts = jnp.where(info["contact"], touch.ELSEWHERE, touch.NONE)
+        obs = jax.vmap(env._observation)(state.data, info, ts)
+        state = state.replace(info=info, obs=obs)
+        advance = jax.vmap(env.advance)
+
+        def body(carry, _):
+            s, reason = carry
+            active = reason == 0
+            a = _mlp(layers, mean, std, s.obs)
+            new, aux = advance(s, a)
+            t = aux["touch"]
+            code = jnp.where(aux["success"], 1, jnp.where(~aux["finite"], 5, jnp.where(
+                aux["oob"], 3, jnp.where(aux["swipe_broken"], 4, jnp.where(aux["timeout"], 2, 0)))))
+            reason = jnp.where(active, code, reason)
+            keep = lambda x, y: jnp.where(active.reshape((-1,) + (1,) * (x.ndim - 1)), x, y)
+            s = jax.tree_util.tree_map(keep, new, s)
+            rec = {"active": active, "tip": new.info["tip_pos"], "qpos": new.data.qpos,
+                   "act": new.data.act, "force": new.data.actuator_force,
+                   "in_contact": t.in_contact, "point_mm": t.point_mm, "state": t.state,
+                   "down": t.down, "up": t.up, "errors": new.info["errors"]}
+            return (s, reason), rec
+
+        reason0 = jnp.zeros((n,), jnp.int32)
+        (state, reason), rec = jax.lax.scan(body, (state, reason0), None, length=env.n_steps)
+        return state, reason, rec
+
+    def run(self, task: Task, state):
+        """Perform ``task`` in every world of ``state``; returns ``(state, trajectories,
+        outcomes)`` with one :class:`~l2m_jax.runner.Trajectory` and
+        :class:`~l2m_jax.runner.Outcome` per world (numpy)."""
+        op = task.operator
+        if op not in self.envs:
+            raise KeyError(f"no policy for operator {op!r}; have {sorted(self.envs)}")
+        end = task.end_mm if task.end_mm is not None else task.target_mm
+        state, reason, rec = self._rollouts[op](
+            state, self.params[op], jnp.asarray(task.target_mm, jnp.float32),
+            jnp.float32(task.width_mm), jnp.asarray(end, jnp.float32))
+        rec = jax.device_get(rec)
+        reason = np.asarray(jax.device_get(reason))
+        trajs, outs = [], []
+        dt = self.config.ctrl_dt
+        for w in range(len(reason)):
+            n = int(rec["active"][:, w].sum())
+            sl = slice(0, n)
+            inc = rec["in_contact"][sl, w].astype(bool)
+            pts = np.where(inc[:, None], rec["point_mm"][sl, w], np.nan)
+            tip = rec["tip"][sl, w]
+            traj = Trajectory(t=(np.arange(n) + 1) * dt, tip=tip,
+                              tip_phone=touch.to_phone(tip, self.screen), qpos=rec["qpos"][sl, w],
+                              act=rec["act"][sl, w], force=rec["force"][sl, w], in_contact=inc,
+                              point_mm=pts, contact_state=rec["state"][sl, w].astype(np.int32),
+                              touch_down=rec["down"][sl, w].astype(bool),
+                              touch_up=rec["up"][sl, w].astype(bool))
+            downs = np.flatnonzero(traj.touch_down)
+            first = int(downs[0]) if downs.size else None
+            code = int(reason[w]) or 2
+            succ = code == 1
+            outs.append(Outcome(success=succ, reason=REASONS[code], steps=n,
+                                errors=int(rec["errors"][n - 1, w]) if n else 0,
+                                first_down_step=first,
+                                first_down_mm=tuple(map(float, pts[first])) if first is not None else None,
+                                success_step=n - 1 if succ else None))
+            trajs.append(traj)
+        return state, trajs, outs
+
+
+def body_states(state) -> list[BodyState]:
+    """Per-world body states (numpy), e.g. to continue on the CPU runner."""
+    s = jax.device_get(state)
+    return [BodyState(qpos=s.data.qpos[i], qvel=s.data.qvel[i], act=s.data.act[i],
+                      u=s.info["u"][i], tip_pos=s.info["tip_pos"][i], tip_vel=s.info["tip_vel"][i],
+                      in_contact=bool(s.info["contact"][i])) for i in range(len(s.obs))]

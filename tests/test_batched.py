@@ -1,0 +1,78 @@
+"""Batched synthesis on MJX (--backend mjx): the same outputs as the CPU backend's layout,
+deterministic, and the same results when the runs are split over several devices."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from l2m_jax import synthesis
+from policies import write_policy
+
+ROOT = Path(__file__).resolve().parent.parent
+LOG = {"format": "l2m-touchlog", "version": 1, "screen": {"width_px": 1080, "height_px": 2400},
+       "episodes": [{"id": "e", "events": [{"type": "tap", "x": 540, "y": 1800},
+                                           {"type": "tap", "x": 300, "y": 600}]}]}
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory):
+    d = tmp_path_factory.mktemp("b")
+    write_policy(d / "tap_normal.npz", hand="locked", seed=7)
+    (d / "log.json").write_text(json.dumps(LOG))
+    return d
+
+
+def test_mjx_backend_outputs(setup, tmp_path):
+    opts = synthesis.Options(runs=4, seed=1, checkpoints=setup, backend="mjx", keep_joint_runs=2)
+    synthesis.synthesize(setup / "log.json", tmp_path / "a", opts, progress=False,
+                         echo=lambda s: None)
+    opts_cpu = synthesis.Options(runs=4, seed=1, checkpoints=setup, workers=1, keep_joint_runs=2)
+    synthesis.synthesize(setup / "log.json", tmp_path / "c", opts_cpu, progress=False,
+                         echo=lambda s: None)
+    a = pd.read_parquet(tmp_path / "a" / "events.parquet")
+    c = pd.read_parquet(tmp_path / "c" / "events.parquet")
+    assert list(a.columns) == list(c.columns) and len(a) == len(c) == 8
+    z = np.load(tmp_path / "a" / "trajectories.npz")
+    assert z["qpos"].shape[1] == 18 and list(z["joint_runs"]) == [0, 1]
+    # same seed, same outputs
+    synthesis.synthesize(setup / "log.json", tmp_path / "b", opts, progress=False,
+                         echo=lambda s: None)
+    pd.testing.assert_frame_equal(a, pd.read_parquet(tmp_path / "b" / "events.parquet"))
+
+
+SCRIPT = r"""
+import sys, json
+sys.path.insert(0, "tests")
+import jax, numpy as np
+from l2m_jax import jax_setup, policy
+jax_setup.enable_compilation_cache()
+from l2m_jax.batched import BatchedRunner
+from l2m_jax.runner import Task
+assert jax.local_device_count() == 4
+pol = policy.load(sys.argv[1])
+out = {}
+for n in (1, 4):
+    br = BatchedRunner({"tap": pol}, devices=n)
+    s = br.rest_states(jax.random.split(jax.random.PRNGKey(0), 8))
+    s, trajs, outs = br.run(Task("tap", (0.0, -15.0), 10.0), s)
+    out[n] = ([t.tip for t in trajs], [o.reason for o in outs])
+for a, b in zip(out[1][0], out[4][0]):
+    assert a.shape == b.shape
+    np.testing.assert_allclose(a, b, atol=1e-5)
+assert out[1][1] == out[4][1]
+print("OK")
+"""
+
+
+def test_runs_split_over_four_devices_match_one(setup):
+    env = dict(os.environ)
+    env["XLA_FLAGS"] = (env.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=4").strip()
+    res = subprocess.run([sys.executable, "-c", SCRIPT, str(setup / "tap_normal.npz")], cwd=ROOT,
+                         env=env, capture_output=True, text=True, timeout=1200)
+    assert res.returncode == 0 and "OK" in res.stdout, res.stdout[-3000:] + res.stderr[-3000:]
