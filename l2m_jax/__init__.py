@@ -18,14 +18,15 @@ if _os.environ.get("L2M_XLA_CPU_FLAG", "1") != "0" and _FLAG not in _os.environ.
 
 def _default_gl() -> None:
     """Offscreen rendering (videos) needs MUJOCO_GL set before mujoco is first imported: pick
-    EGL on machines with an NVIDIA driver, else OSMesa when its library is installed. A user's
-    own MUJOCO_GL always wins."""
+    EGL on machines with an NVIDIA driver and libEGL, else OSMesa when its library is installed,
+    else leave it unset (importing mujoco must never fail for want of a renderer). A user's own
+    MUJOCO_GL always wins."""
     import ctypes.util
     import sys
 
     if "MUJOCO_GL" in _os.environ or not sys.platform.startswith("linux") or "mujoco" in sys.modules:
         return
-    if _os.path.exists("/proc/driver/nvidia"):
+    if _os.path.exists("/proc/driver/nvidia") and ctypes.util.find_library("EGL"):
         gl = "egl"
     elif ctypes.util.find_library("OSMesa"):
         gl = "osmesa"

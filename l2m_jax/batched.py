@@ -95,6 +95,7 @@ class BatchedRunner:
             "step": jnp.zeros((n,), jnp.int32), "errors": jnp.zeros((n,), jnp.int32),
             "fatigue": jnp.zeros((n,)), "tip_acc": jnp.zeros((n, 3)),
             "level": jnp.full((n,), len(env.levels) - 1, jnp.int32),
+            "task_level": jnp.full((n,), len(env.levels) - 1, jnp.int32),
         })
         ts = jnp.where(info["contact"], touch.ELSEWHERE, touch.NONE)
         obs = jax.vmap(env._observation)(state.data, info, ts)

@@ -48,7 +48,7 @@ def default_config() -> config_dict.ConfigDict:
         dist_scale=0.25, jerk_scale=500.0,
     ))
     c.curriculum = config_dict.ConfigDict(dict(
-        levels=DEFAULT_LEVELS, start_level=0, threshold=0.92, min_episodes=256,
+        levels=DEFAULT_LEVELS, start_level=0, threshold=0.92, min_episodes=4096,
     ))
     # Fixed-task overrides (evaluation): set to pin the button diameter / tolerance / stage.
     c.target = config_dict.ConfigDict(dict(

@@ -154,7 +154,7 @@ class TouchEnv:
     def _task_info(self, key, level):
         target, width, end = self._sample_task(key, level)
         return {"target_mm": target, "width_mm": width, "end_mm": end,
-                "phase": jnp.int32(0)}
+                "phase": jnp.int32(0), "task_level": jnp.asarray(level, jnp.int32)}
 
     # ---------------------------------------------------------------- reset / step
     def reset(self, rng: jax.Array) -> State:
@@ -212,7 +212,8 @@ class TouchEnv:
         # the first steps after a (re)start have no velocity history: no jerk
         jerk = jnp.where(info["step"] >= 2, jerk, 0.0)
 
-        diff = curriculum.difficulty(self.levels, info["level"])
+        # an episode keeps the difficulty it was drawn at; a level change applies from the next
+        diff = curriculum.difficulty(self.levels, info["task_level"])
         tol = diff.tolerance_mm if cfg.target.tolerance_mm is None else cfg.target.tolerance_mm
         t = self._touch(tip, info, tol)
         ev = self._events(t, info, tip, tol)
@@ -250,7 +251,7 @@ class TouchEnv:
             "timeout": ev["timeout"].astype(jnp.float32), "oob": ev["oob"].astype(jnp.float32),
             "wrong_touch": ev["wrong_down"].astype(jnp.float32),
             "nonfinite": (~finite).astype(jnp.float32),
-            "stage": diff.stage.astype(jnp.float32), "level": info["level"].astype(jnp.float32),
+            "stage": diff.stage.astype(jnp.float32), "level": info["task_level"].astype(jnp.float32),
             "distance": dist,
         }
         data = jax.tree_util.tree_map(lambda new, old: jnp.where(finite, new, old),
@@ -316,14 +317,15 @@ class TouchEnv:
 
 # ------------------------------------------------------------------------ helpers
 _EPISODE_STAT_KEYS = ("ep_done", "ep_success", "ep_length", "ep_errors", "ep_return",
-                      "ep_return_acc", "ep_nonfinite", "ep_timeout")
+                      "ep_return_acc", "ep_nonfinite", "ep_timeout", "ep_current")
 
 
 def _zero_episode_stats() -> dict:
     return {"ep_done": jnp.float32(0.0), "ep_success": jnp.float32(0.0),
             "ep_length": jnp.float32(0.0), "ep_errors": jnp.float32(0.0),
             "ep_return": jnp.float32(0.0), "ep_return_acc": jnp.float32(0.0),
-            "ep_nonfinite": jnp.float32(0.0), "ep_timeout": jnp.float32(0.0)}
+            "ep_nonfinite": jnp.float32(0.0), "ep_timeout": jnp.float32(0.0),
+            "ep_current": jnp.float32(0.0)}
 
 
 def _episode_stats(info, done, ev, r, finite) -> dict:
@@ -337,7 +339,9 @@ def _episode_stats(info, done, ev, r, finite) -> dict:
             "ep_return": jnp.where(done, acc, 0.0),
             "ep_return_acc": jnp.where(done, 0.0, acc),
             "ep_nonfinite": (~finite).astype(jnp.float32),
-            "ep_timeout": jnp.where(done, ev["timeout"].astype(jnp.float32), 0.0)}
+            "ep_timeout": jnp.where(done, ev["timeout"].astype(jnp.float32), 0.0),
+            # the episode was drawn at the current curriculum level (the switch rule counts these)
+            "ep_current": (done & (info["task_level"] == info["level"])).astype(jnp.float32)}
 
 
 def _zero_metrics() -> dict:

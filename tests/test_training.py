@@ -78,10 +78,15 @@ def test_stage_switch_does_not_retrace(easy):
     ts, state, m = trainer.train_fn(ts, state)
     assert trainer.trace_count == 1
     state = ppo.set_level(state, 1)
+    # episodes under way keep the difficulty they were drawn at; new ones get the new level
+    assert np.all(np.asarray(state.info["task_level"]) == 0)
     ts, state, m = trainer.train_fn(ts, state)
     assert trainer.trace_count == 1                      # new level, same program
     assert np.all(np.asarray(state.info["level"]) == 1)
-    assert float(m["episodes"]) >= 0
+    assert set(np.unique(np.asarray(state.info["task_level"]))) <= {0, 1}
+    # the switch rule counts only episodes drawn at the current level
+    assert 0 <= float(m["level_episodes"]) <= float(m["episodes"])
+    assert float(m["level_successes"]) <= float(m["successes"])
 
 
 def test_exported_policy_matches_jax(easy, tmp_path):

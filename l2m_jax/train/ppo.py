@@ -173,7 +173,7 @@ class Trainer:
 
     # --------------------------------------------------------------- rollouts
     EXTRA = ("truncation", "ep_done", "ep_success", "ep_errors", "ep_length", "ep_return",
-             "ep_nonfinite", "ep_timeout")
+             "ep_nonfinite", "ep_timeout", "ep_current")
 
     def _unroll(self, env_state, env_ids, policy_params, key):
         """``unrolls_per_iter x unroll_length`` steps of every environment. The policy's
@@ -246,6 +246,9 @@ class Trainer:
             "errors": ex["ep_errors"].sum(), "length_success": (ex["ep_length"] * succ).sum(),
             "return": ex["ep_return"].sum(), "nonfinite": ex["ep_nonfinite"].sum(),
             "timeouts": ex["ep_timeout"].sum(),
+            # episodes drawn at the current level: what the curriculum's switch rule reads
+            "level_episodes": (done * ex["ep_current"]).sum(),
+            "level_successes": (succ * ex["ep_current"]).sum(),
             "reward_per_step": data.reward.mean(),
         }
         metrics = jax.tree_util.tree_map(jnp.mean, loss_metrics)
@@ -259,7 +262,7 @@ class Trainer:
                                             length=self.cfg.iterations_per_call)
         sums = {k: v.sum() for k, v in out.items() if k in
                 ("episodes", "successes", "errors", "length_success", "return", "nonfinite",
-                 "timeouts")}
+                 "timeouts", "level_episodes", "level_successes")}
         means = {k: v.mean() for k, v in out.items() if k not in sums}
         return ts, env_state, {**sums, **means}
 
@@ -377,7 +380,7 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
         ts, env_state, m = trainer.train_fn(ts, env_state)
         m = jax.device_get(m)
         iterations += cfg.iterations_per_call
-        moved = cur.update(m["successes"], m["episodes"])
+        moved = cur.update(m["level_successes"], m["level_episodes"])
         if moved:
             env_state = set_level(env_state, cur.level)
         window.add(m, cfg.iterations_per_call * trainer.steps_per_iter)
