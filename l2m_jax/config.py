@@ -44,7 +44,8 @@ def default_config() -> config_dict.ConfigDict:
         style="normal",                   # fast | normal | accurate (wrong-contact weight)
         w_error=config_dict.placeholder(float),  # overrides the style's weight when set
         w_distance=1.0, w_activation=10.0, w_jerk=1.0,
-        terminal=1000.0, shaping_budget=900.0,
+        terminal=1000.0,
+        shaping_budget=900.0,             # bound on an episode's shaping; None: paper's weights unscaled
         dist_scale=0.25, jerk_scale=500.0,
     ))
     c.curriculum = config_dict.ConfigDict(dict(

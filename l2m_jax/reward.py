@@ -14,6 +14,8 @@ timeout) dominates every return, as the paper requires. Terms enter by curriculu
 stage 1 distance; stage 2 + wrong contact; stage 3 + activation + jerk. Tap styles differ only
 in the wrong-contact weight (fast 10, normal 20, accurate 30).
 
+``shaping_budget=None`` drops the scaling and uses the weights as the paper states them.
+
 One change from the paper, documented in docs/training.md: an episode that ends in failure
 *before* the time limit (out of bounds, a broken swipe, non-finite physics) is also charged the
 worst-case shaping of the steps it skipped, so ending early is never a way to escape penalties.
@@ -39,6 +41,11 @@ def weights(cfg, operator: str) -> dict:
 
 
 def shaping_scale(cfg, operator: str, n_steps: int) -> float:
+    """The factor on the weighted shaping sum: ``shaping_budget / (T * sum w)``, or 1 (the
+    paper's weights as they stand, e.g. -20 per step of wrong contact for ``normal``) when
+    ``shaping_budget`` is None -- then the terminal reward no longer bounds the shaping."""
+    if cfg.shaping_budget is None:
+        return 1.0
     return cfg.shaping_budget / (n_steps * sum(weights(cfg, operator).values()))
 
 

@@ -77,6 +77,19 @@ def test_terminal_dominates_any_shaping_sum(tap_env):
         assert worst_episode < cfg.terminal
 
 
+def test_unscaled_shaping_uses_the_papers_weights():
+    """shaping_budget=None: a step of wrong contact costs the style's weight itself (paper)."""
+    from l2m_jax import env as env_lib
+    cfg = env_lib.default_config().reward
+    cfg.shaping_budget = None
+    assert reward.shaping_scale(cfg, "tap", 250) == 1.0
+    raw = reward.terms(jnp.float32(0.0), jnp.zeros(4), jnp.bool_(True), jnp.zeros(3), cfg)
+    total, weighted, worst = reward.combine(raw, jnp.int32(2), reward.weights(cfg, "tap"), 1.0)
+    assert float(weighted["wrong_contact"]) == pytest.approx(-20.0)
+    assert float(total) == pytest.approx(-20.0)
+    assert float(worst) == pytest.approx(21.0)          # stage 2: distance + wrong contact
+
+
 def test_episode_returns_never_exceed_terminal_bounds(random_rollout):
     ret = np.stack([s.info["ep_return"] for s in random_rollout])
     done = np.stack([s.info["ep_done"] for s in random_rollout]) > 0
