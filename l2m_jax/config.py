@@ -32,6 +32,8 @@ def default_config() -> config_dict.ConfigDict:
         hand="full",                      # full (38 joints, 63 muscles) | locked (hand rigid)
         solver="newton", iterations=4, ls_iterations=8, tolerance=1e-6,
         table_contact=True, fingertip_radius=0.006,
+        contact_solref=(0.004, 1.0), contact_solimp=(0.95, 0.99, 0.001, 0.5, 2.0),
+        screen_depth_mm=30.0,
         phone_pos=config_dict.placeholder(tuple), phone_tilt=config_dict.placeholder(float),
     ))
     c.impl = "jax"                        # MJX implementation: jax | warp
@@ -68,11 +70,19 @@ def default_config() -> config_dict.ConfigDict:
     return c
 
 
+# The scene of policies exported before the contact settings were part of the config
+# (2026-12-13): MuJoCo's default contact softness and a screen slab as thick as the phone.
+LEGACY_SCENE = {"contact_solref": (0.02, 1.0), "contact_solimp": (0.9, 0.95, 0.001, 0.5, 2.0),
+                "screen_depth_mm": 2.0}
+
+
 def scene_config(cfg) -> scene.SceneConfig:
     s = cfg.scene
     return scene.SceneConfig(
         posture=s.posture, hand=s.hand, fingertip_radius=s.fingertip_radius,
         timestep=cfg.sim_dt, solver=s.solver, iterations=s.iterations,
         ls_iterations=s.ls_iterations, tolerance=s.tolerance, table_contact=s.table_contact,
+        contact_solref=tuple(s.contact_solref), contact_solimp=tuple(s.contact_solimp),
+        screen_depth_mm=s.screen_depth_mm,
         phone_pos=tuple(s.phone_pos) if s.phone_pos is not None else None,
         phone_tilt=s.phone_tilt)

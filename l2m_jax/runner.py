@@ -272,6 +272,9 @@ def _env_config(d: dict) -> config_dict.ConfigDict:
     """The environment config stored in a policy file, on top of today's defaults."""
     cfg = config_lib.default_config()
     _merge(cfg, d)
+    for k, v in config_lib.LEGACY_SCENE.items():   # older files: the physics they were trained in
+        if k not in d.get("scene", {}):
+            cfg.scene[k] = v
     return cfg
 
 

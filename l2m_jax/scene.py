@@ -96,6 +96,12 @@ class SceneConfig:
     ls_iterations: int = 50
     tolerance: float = 1e-8
     table_contact: bool = True
+    # Fingertip contacts (screen, table, wall). MuJoCo's defaults, (0.02, 1) and
+    # (0.9, 0.95, 0.001, 0.5, 2), let muscle forces press the 6 mm fingertip 5 mm into the screen
+    # and through a 2 mm phone; a time constant of 2 physics steps is the stiffest MuJoCo advises.
+    contact_solref: tuple[float, float] = (0.004, 1.0)
+    contact_solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
+    screen_depth_mm: float = 30.0         # depth of the screen's collision slab below its surface
 
 
 def load_postures() -> dict:
@@ -214,8 +220,12 @@ def _add_scene_pieces(spec: mujoco.MjSpec, cfg: SceneConfig, place: dict) -> Non
     b = ph.bezel_mm / 1000
     for g in phone.geoms:
         if g.name == "screen":
-            g.size = [hw, hh, t / 2]
-            g.pos = [0, 0, t / 2]
+            # top face = the screen surface; the collision slab reaches screen_depth_mm below it
+            # (into the table, where nothing else collides) so that a fingertip pressed into a
+            # thin phone cannot pass the box's mid-plane and be pushed out through the back
+            depth = max(cfg.screen_depth_mm / 1000, t)
+            g.size = [hw, hh, depth / 2]
+            g.pos = [0, 0, t - depth / 2]
             g.friction = list(ph.friction)
         elif g.name == "bezel":
             g.size = [hw + b, hh + b, t / 2 * 0.95]
@@ -258,7 +268,7 @@ def _add_pairs(spec: mujoco.MjSpec, cfg: SceneConfig, place: dict) -> None:
         others.append("wall")
     for other in others:
         spec.add_pair(name=f"fingertip_{other}", geomname1=FINGERTIP_GEOM, geomname2=other,
-                      condim=3, friction=[0.2, 0.2, 0.001, 0.0001, 0.0001] if other == "screen"
+                      condim=3, solref=list(cfg.contact_solref), solimp=list(cfg.contact_solimp), friction=[0.2, 0.2, 0.001, 0.0001, 0.0001] if other == "screen"
                       else [1, 1, 0.005, 0.0001, 0.0001])
 
 

@@ -25,6 +25,9 @@ def make_renderer(model, width: int, height: int):
     """A mujoco.Renderer on the backend in MUJOCO_GL (chosen by ``l2m_jax`` at import when unset:
     EGL with an NVIDIA driver, else OSMesa if installed)."""
     import mujoco
+    # the offscreen framebuffer must hold the frame (MuJoCo's default is 640 x 480)
+    model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), int(width))
+    model.vis.global_.offheight = max(int(model.vis.global_.offheight), int(height))
     try:
         return mujoco.Renderer(model, height, width)
     except Exception as e:  # no usable offscreen backend

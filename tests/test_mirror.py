@@ -58,6 +58,16 @@ def test_texture_changes_the_render_with_the_right_orientation(setup):
     assert np.abs(_render(model, data, renderer).astype(int) - after.astype(int)).sum() > 0
 
 
+def test_frames_larger_than_the_default_framebuffer(setup):
+    from l2m_jax import video
+    model, data, _, _ = setup
+    r = video.make_renderer(model, 1280, 720)         # MuJoCo's default offscreen is 640 x 480
+    r.update_scene(data, camera="overview")
+    frame = r.render()
+    assert frame.shape == (720, 1280, 3) and frame.std() > 0
+    r.close()
+
+
 def test_touches_reach_the_emulator_at_the_simulated_pixels(setup):
     model, data, screen, _ = setup
     emu = emulators.PrototypeEmulator(PROTO)

@@ -60,7 +60,8 @@ def test_screen_geometry_and_grid(flat):
     _, cpu, _ = flat
     idx = scene.scene_index(cpu)
     g = cpu.geom("screen")
-    np.testing.assert_allclose(g.size, [0.0333, 0.074, 0.001])
+    # the collision slab: screen-sized, reaching screen_depth_mm below the surface
+    np.testing.assert_allclose(g.size, [0.0333, 0.074, scene.SceneConfig().screen_depth_mm / 2000])
     np.testing.assert_allclose(idx.phone_pos, [0.0, -0.25, 1.056], atol=1e-9)
     assert scene.Phone().grid_shape == (54, 119)
     # flat: screen normal is world up, screen "up" points away from the user (-y)
@@ -119,3 +120,48 @@ def test_locked_hand_variant_keeps_the_pointing_hand(flat):
 def test_unknown_posture_is_an_error():
     with pytest.raises(ValueError, match="unknown posture 'sofa'"):
         scene.build_spec(scene.SceneConfig(posture="sofa"))
+
+
+def _press(cfg, newtons, steps=400):
+    """Heights (m) of the fingertip sphere's centre over the screen while a force pushes the
+    distal phalanx into the screen from the start pose, muscles slack."""
+    model = scene.cpu_model(cfg)
+    idx = scene.scene_index(model)
+    screen = touch.Screen.from_scene(idx, cfg.phone)
+    data = mujoco.MjData(model)
+    data.qpos[:] = idx.start_qpos
+    mujoco.mj_forward(model, data)
+    push = -np.asarray(screen.rot)[:, 2] * newtons
+    heights = []
+    for _ in range(steps):
+        data.xfrc_applied[idx.fingertip_body, :3] = push
+        mujoco.mj_step(model, data)
+        heights.append(touch.to_phone(data.site_xpos[idx.fingertip_site], screen)[2])
+    return np.array(heights)
+
+
+@pytest.mark.parametrize("newtons", [20.0, 80.0])
+def test_fingertip_pressed_hard_stays_on_the_screen(newtons):
+    """Pressed into the screen, the fingertip is held within 2.5 mm of it and never goes through
+    (MuJoCo's default contact softness and a 2 mm slab let 80 N push it through the phone)."""
+    from l2m_jax import config
+    cfg = scene.SceneConfig(hand="locked")
+    h = _press(cfg, newtons)
+    r = cfg.fingertip_radius
+    assert np.all(np.isfinite(h))
+    assert h.min() < r                                   # it reached the screen
+    assert h[-100:].mean() > r - 2.5e-3                  # held, at most 2.5 mm deep
+    assert h.min() > -r                                  # never through
+    if newtons == 80.0:                                  # the settings before 2026-12-13
+        legacy = _press(scene.SceneConfig(hand="locked", **config.LEGACY_SCENE), newtons)
+        assert legacy.min() < -r
+
+
+def test_policies_from_before_the_contact_settings_keep_their_physics():
+    from l2m_jax import config
+    from l2m_jax.runner import _env_config
+    old = _env_config({"scene": {"hand": "locked"}})
+    assert tuple(old.scene.contact_solref) == config.LEGACY_SCENE["contact_solref"]
+    assert old.scene.screen_depth_mm == config.LEGACY_SCENE["screen_depth_mm"]
+    new = _env_config(config.default_config().to_dict())
+    assert tuple(new.scene.contact_solref) == scene.SceneConfig().contact_solref
