@@ -32,7 +32,6 @@ SOLVERS = {
 }
 
 
-
 def time_two_calls(run, state):
     """(first call incl. compilation, second call) wall times of ``run(state, key)`` in s."""
     import jax
@@ -43,6 +42,7 @@ def time_two_calls(run, state):
         jax.block_until_ready(state.obs)
         times.append(time.perf_counter() - t)
     return times[0], times[1]
+
 
 def _git_commit() -> str:
     try:

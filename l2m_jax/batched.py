@@ -19,19 +19,10 @@ import numpy as np
 
 from l2m_jax import parallel, touch
 from l2m_jax import env as env_lib
-from l2m_jax.policy import Policy
+from l2m_jax.policy import Policy, forward
 from l2m_jax.runner import BodyState, Outcome, Task, Trajectory, _env_config
 
 REASONS = ("running", "success", "timeout", "out_of_bounds", "swipe_broken", "nonfinite")
-
-
-def _mlp(layers, mean, std, obs):
-    x = (obs - mean) / std
-    for i, (w, b) in enumerate(layers):
-        x = x @ w + b
-        if i < len(layers) - 1:
-            x = jax.nn.swish(x)
-    return jnp.tanh(x[..., : layers[-1][0].shape[1] // 2])
 
 
 class BatchedRunner:
@@ -88,15 +79,10 @@ class BatchedRunner:
         env = self.envs[op]
         layers, mean, std = params
         n = state.obs.shape[0]
-        info = dict(state.info)
-        info.update({
-            "target_mm": jnp.broadcast_to(target_mm, (n, 2)), "width_mm": jnp.full((n,), width_mm),
-            "end_mm": jnp.broadcast_to(end_mm, (n, 2)), "phase": jnp.zeros((n,), jnp.int32),
-            "step": jnp.zeros((n,), jnp.int32), "errors": jnp.zeros((n,), jnp.int32),
-            "fatigue": jnp.zeros((n,)), "tip_acc": jnp.zeros((n, 3)),
-            "level": jnp.full((n,), len(env.levels) - 1, jnp.int32),
-            "task_level": jnp.full((n,), len(env.levels) - 1, jnp.int32),
-        })
+        last = jnp.int32(len(env.levels) - 1)         # no curriculum tolerance: the real task
+        task = {"target_mm": target_mm, "width_mm": width_mm, "end_mm": end_mm,
+                "phase": jnp.int32(0), "level": last, "task_level": last}
+        info = jax.vmap(env.continue_with, in_axes=(0, None))(state.info, task)
         ts = jnp.where(info["contact"], touch.ELSEWHERE, touch.NONE)
         obs = jax.vmap(env._observation)(state.data, info, ts)
         state = state.replace(info=info, obs=obs)
@@ -105,7 +91,7 @@ class BatchedRunner:
         def body(carry, _):
             s, reason = carry
             active = reason == 0
-            a = _mlp(layers, mean, std, s.obs)
+            a = forward(layers, mean, std, s.obs, env.action_size, xp=jnp)
             new, aux = advance(s, a)
             t = aux["touch"]
             code = jnp.where(aux["success"], 1, jnp.where(~aux["finite"], 5, jnp.where(

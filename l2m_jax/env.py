@@ -293,15 +293,20 @@ class TouchEnv:
         return observation(self._layout, data.act, info, touch_state, self.screen,
                            self.operator, self.n_steps, xp=jnp)
 
+    @staticmethod
+    def continue_with(info: dict, task: dict) -> dict:
+        """``info`` for a new task (target, width, end, phase, level) performed from where the
+        body is now: the episode counters start again, the body and control state carry over."""
+        return {**info, **task, "step": jnp.int32(0), "errors": jnp.int32(0),
+                "fatigue": jnp.float32(0.0), "tip_acc": jnp.zeros(3)}
+
     def _maybe_restart(self, state: State, done, success, k_reset, k_chain) -> State:
         """Start the next episode inside ``step`` where this one ended."""
         info = state.info
         fresh = self._reset_from_rest(k_reset, info["level"])
         chain = success & (jax.random.uniform(k_chain) < self.config.chain_prob)
         # chained: keep the body and its control state, draw a new task
-        task = self._task_info(k_chain, info["level"])
-        chained_info = {**info, **task, "step": jnp.int32(0), "errors": jnp.int32(0),
-                        "fatigue": jnp.float32(0.0), "tip_acc": jnp.zeros(3)}
+        chained_info = self.continue_with(info, self._task_info(k_chain, info["level"]))
         chained = state.replace(info=chained_info)
         chained = chained.replace(obs=self._observation(state.data, chained_info,
                                                         jnp.where(info["contact"], touch.ELSEWHERE,

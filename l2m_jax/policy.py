@@ -25,9 +25,20 @@ class PolicyError(ValueError):
     """A policy file is missing, malformed or incompatible."""
 
 
-def _swish(x):
+def _swish(x, xp=np):
     """x * sigmoid(x), written with tanh so that large |x| cannot overflow."""
-    return x * 0.5 * (1.0 + np.tanh(0.5 * x))
+    return x * 0.5 * (1.0 + xp.tanh(0.5 * x))
+
+
+def forward(layers, obs_mean, obs_std, obs, action_size: int, xp=np):
+    """The exported policy network: normalise, swish MLP, tanh of the action means. ``xp`` is
+    numpy (CPU runner) or jax.numpy (batched synthesis)."""
+    x = (obs - obs_mean) / obs_std
+    for i, (w, b) in enumerate(layers):
+        x = x @ w + b
+        if i < len(layers) - 1:
+            x = _swish(x, xp)
+    return xp.tanh(x[..., :action_size])
 
 
 class Policy:
@@ -52,12 +63,7 @@ class Policy:
         if obs.shape[-1] != self.obs_size:
             raise PolicyError(f"observation has {obs.shape[-1]} values; policy "
                               f"{self.path or ''} expects {self.obs_size}")
-        x = (obs - self.obs_mean) / self.obs_std
-        for i, (w, b) in enumerate(self.layers):
-            x = x @ w + b
-            if i < len(self.layers) - 1:
-                x = _swish(x)
-        return np.tanh(x[..., :self.action_size])
+        return forward(self.layers, self.obs_mean, self.obs_std, obs, self.action_size)
 
 
 def export(path: str | Path, normalizer, policy_params, env_config: dict, obs_layout: dict,

@@ -268,7 +268,8 @@ def _add_pairs(spec: mujoco.MjSpec, cfg: SceneConfig, place: dict) -> None:
         others.append("wall")
     for other in others:
         spec.add_pair(name=f"fingertip_{other}", geomname1=FINGERTIP_GEOM, geomname2=other,
-                      condim=3, solref=list(cfg.contact_solref), solimp=list(cfg.contact_solimp), friction=[0.2, 0.2, 0.001, 0.0001, 0.0001] if other == "screen"
+                      condim=3, solref=list(cfg.contact_solref), solimp=list(cfg.contact_solimp),
+                      friction=[0.2, 0.2, 0.001, 0.0001, 0.0001] if other == "screen"
                       else [1, 1, 0.005, 0.0001, 0.0001])
 
 

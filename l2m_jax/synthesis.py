@@ -72,18 +72,23 @@ class Options:
 _WORKER: dict = {}
 
 
-def _runner_for(style: str, posture: str, opts: Options, need_swipe: bool):
-    from l2m_jax.runner import Runner
-    paths = [find_checkpoint("tap", style, posture, opts.checkpoints)]
+def _runner_for(style: str, posture: str, opts: Options, need_swipe: bool, backend="cpu"):
+    """The runner (CPU, or batched on MJX) for a style and posture, cached per process and keyed
+    by the checkpoint files themselves (path and modification time), so that a batched runner is
+    compiled once for all episodes that use it."""
+    paths = {"tap": find_checkpoint("tap", style, posture, opts.checkpoints)}
     if need_swipe:
-        paths.append(find_checkpoint("swipe", None, posture, opts.checkpoints))
-    # cached per process, keyed by the files themselves (path and modification time)
-    key = tuple((str(p.resolve()), p.stat().st_mtime_ns) for p in paths)
+        paths["swipe"] = find_checkpoint("swipe", None, posture, opts.checkpoints)
+    key = (backend, opts.devices if backend == "mjx" else None,
+           tuple((op, str(p.resolve()), p.stat().st_mtime_ns) for op, p in paths.items()))
     if key not in _WORKER:
-        pols = {"tap": load_policy(paths[0])}
-        if need_swipe:
-            pols["swipe"] = load_policy(paths[1])
-        _WORKER[key] = Runner(pols)
+        pols = {op: load_policy(p) for op, p in paths.items()}
+        if backend == "mjx":
+            from l2m_jax.batched import BatchedRunner
+            _WORKER[key] = BatchedRunner(pols, devices=opts.devices)
+        else:
+            from l2m_jax.runner import Runner
+            _WORKER[key] = Runner(pols)
     return _WORKER[key]
 
 
@@ -285,19 +290,14 @@ def synthesize_batched(plans, opts: Options, progress: bool) -> list[dict]:
     :func:`run_once`."""
     import jax
     from l2m_jax import measures
-    from l2m_jax.batched import BatchedRunner
 
     results = []
     bar = _progress(sum(len(p.operators) for p, _ in plans), progress)
     for ei, (plan, posture) in enumerate(plans):
         styles = {op.style for op in plan.operators if op.kind == "tap"} or {opts.style or "normal"}
         need_swipe = any(op.kind == "swipe" for op in plan.operators)
-        runners = {}
-        for style in styles:
-            pols = {"tap": load_policy(find_checkpoint("tap", style, posture, opts.checkpoints))}
-            if need_swipe:
-                pols["swipe"] = load_policy(find_checkpoint("swipe", None, posture, opts.checkpoints))
-            runners[style] = BatchedRunner(pols, devices=opts.devices)
+        runners = {style: _runner_for(style, posture, opts, need_swipe, backend="mjx")
+                   for style in styles}
         r0 = next(iter(runners.values()))
         keys = jax.vmap(lambda r: jax.random.fold_in(jax.random.fold_in(
             jax.random.PRNGKey(opts.seed), ei), r))(jax.numpy.arange(opts.runs))

@@ -127,7 +127,6 @@ class Trainer:
                              f"devices ({n})")
         self.n_devices = n
         self.mesh = parallel.data_mesh(n)
-        self.env_sharding = parallel.batch_sharding(self.mesh)
         self.replicated = parallel.replicated(self.mesh)
         self.env_ids = parallel.split_batch(jnp.arange(cfg.num_envs), self.mesh)
         self.unrolls_per_iter = cfg.batch_size * cfg.num_minibatches // cfg.num_envs
@@ -202,8 +201,7 @@ class Trainer:
         f = parallel.per_device(self._unroll, self.mesh,
                                 in_specs=(P("data"), P("data"), P(), P()),
                                 out_specs=(P("data"), P(None, None, "data")))
-        env_state, data = f(env_state, self.env_ids, policy_params, key)
-        return (env_state, None), data
+        return f(env_state, self.env_ids, policy_params, key)
 
     # --------------------------------------------------------------- one iteration
     def _sgd(self, carry, _, data, normalizer):
@@ -229,8 +227,7 @@ class Trainer:
     def _iteration(self, carry, _):
         ts, env_state = carry
         key, k_unroll, k_sgd = jax.random.split(ts.key, 3)
-        (env_state, _), data = self.rollout(env_state, (ts.normalizer, ts.params.policy),
-                                            k_unroll)
+        env_state, data = self.rollout(env_state, (ts.normalizer, ts.params.policy), k_unroll)
         # [U, T, E, ...] -> [U*E, T, ...]
         data = jax.tree_util.tree_map(lambda x: jnp.swapaxes(x, 1, 2), data)
         data = jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[2:]), data)
@@ -247,7 +244,7 @@ class Trainer:
             "return": ex["ep_return"].sum(), "nonfinite": ex["ep_nonfinite"].sum(),
             "timeouts": ex["ep_timeout"].sum(),
             # episodes drawn at the current level: what the curriculum's switch rule reads
-            "level_episodes": (done * ex["ep_current"]).sum(),
+            "level_episodes": ex["ep_current"].sum(),
             "level_successes": (succ * ex["ep_current"]).sum(),
             "reward_per_step": data.reward.mean(),
         }
