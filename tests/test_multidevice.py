@@ -25,16 +25,37 @@ for n in (1, 4):
     tr = ppo.Trainer(env, p, devices=n)
     ts = tr.init_state(0)
     state = tr.reset_envs(jax.random.PRNGKey(1), 0)
+    its = []
     for _ in range(2):
         ts, state, m = tr.train_fn(ts, state)
-    out[n] = (jax.device_get(ts.params.policy), jax.device_get(state.obs), float(m["episodes"]))
+        its.append((jax.device_get(ts.params.policy), np.asarray(jax.device_get(state.obs)),
+                    float(m["episodes"])))
+    out[n] = its
     if n == 4:
         assert len(state.obs.sharding.device_set) == 4, state.obs.sharding
-a, b = out[1], out[4]
-np.testing.assert_allclose(a[1], b[1], atol=1e-4)          # the same rollouts
-for x, y in zip(jax.tree_util.tree_leaves(a[0]), jax.tree_util.tree_leaves(b[0])):
-    np.testing.assert_allclose(x, y, atol=2e-4, rtol=1e-3)  # the same updates
-assert a[2] == b[2]
+
+
+def same_params(a, b, rel):
+    for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)):
+        d = float(np.linalg.norm(x - y) / np.linalg.norm(x))
+        print("param rel diff", x.shape, d)
+        assert d < rel, (x.shape, d)
+
+
+# Iteration 1 starts from the same parameters: the same rollouts and the same updates, up to float
+# rounding (a cross-device gradient mean sums in another order than one device does; Adam turns a
+# rounding difference in a near-zero gradient into up to one learning rate per step, so compare
+# each weight matrix as a whole).
+(p1, o1, e1), (p4, o4, e4) = out[1][0], out[4][0]
+np.testing.assert_allclose(o1, o4, atol=1e-4)
+same_params(p1, p4, 5e-4)   # 6e-5 seen
+assert e1 == e4
+# Iteration 2 acts with those slightly different parameters and contact dynamics amplify the
+# rounding (1e-3 in observations seen, parameters still within 6e-5): the same training.
+(p1, o1, e1), (p4, o4, e4) = out[1][1], out[4][1]
+np.testing.assert_allclose(o1, o4, atol=5e-3)
+same_params(p1, p4, 5e-4)
+assert e1 == e4
 print("OK")
 """
 
