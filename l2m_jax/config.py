@@ -37,6 +37,9 @@ def default_config() -> config_dict.ConfigDict:
         phone_pos=config_dict.placeholder(tuple), phone_tilt=config_dict.placeholder(float),
     ))
     c.impl = "jax"                        # MJX implementation: jax | warp
+    # MJX mass matrix: dense | sparse | auto (sparse on a CPU backend, where XLA's batched dense
+    # Cholesky deadlocks at wide vmap batches (REFERENCE.md "Pitfalls"); dense on GPUs)
+    c.jacobian = "auto"
     c.sim_dt = 0.002                      # physics step (s)
     c.ctrl_dt = 0.01                      # control step (s): 5 physics steps
     c.episode_seconds = 2.5

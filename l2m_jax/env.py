@@ -22,6 +22,7 @@ What one step does, in order:
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import jax
@@ -50,6 +51,26 @@ class State:
     info: dict
 
 
+def mjx_jacobian(choice: str, backend: str | None = None) -> str:
+    """``dense`` or ``sparse`` for the MJX model: ``auto`` is sparse on a CPU backend, where XLA's
+    batched dense Cholesky (LAPACK potrf) deadlocks at wide vmap batches (256 worlds of the
+    hand-locked arm on two cores: no error, no progress), and dense elsewhere (MuJoCo's own choice
+    for this arm, and what the GPU runs were trained with). Same physics, other rounding."""
+    if choice not in ("auto", "dense", "sparse"):
+        raise ValueError(f"env.jacobian must be auto, dense or sparse, not {choice!r}")
+    if choice == "auto":
+        return "sparse" if (backend or jax.default_backend()) == "cpu" else "dense"
+    return choice
+
+
+def _with_jacobian(m: mujoco.MjModel, choice: str) -> mujoco.MjModel:
+    if mjx_jacobian(choice) == "dense":
+        return m
+    m = copy.copy(m)
+    m.opt.jacobian = mujoco.mjtJacobian.mjJAC_SPARSE
+    return m
+
+
 class TouchEnv:
     """Tap or swipe on the simulated phone. ``reset``/``step`` are pure and jittable."""
 
@@ -72,7 +93,8 @@ class TouchEnv:
         self.index = scene.scene_index(self.mj_model)
         self.phone = self.scene_config.phone
         self.screen = touch.Screen.from_scene(self.index, self.phone)
-        self.mjx_model = mjx.put_model(self.mj_model, impl=cfg.impl)
+        self.mjx_model = mjx.put_model(_with_jacobian(self.mj_model, cfg.get("jacobian", "auto")),
+                                       impl=cfg.impl)
         self.levels = curriculum.level_table(cfg.curriculum.levels)
         self.weights = reward.weights(cfg.reward, self.operator)
         self.scale = reward.shaping_scale(cfg.reward, self.operator, self.n_steps)

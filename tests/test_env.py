@@ -147,3 +147,46 @@ def test_targets_lie_on_the_screen(tap_env, batched):
         t = np.asarray(s.info["target_mm"])
         w = np.asarray(s.info["width_mm"])
         assert np.all(np.abs(t) + w[:, None] / 2 <= np.asarray(tap_env.screen.half_mm) + 1e-4)
+
+
+def test_mass_matrix_choice(tap_env):
+    from l2m_jax import env as env_lib
+    import mujoco
+    assert env_lib.mjx_jacobian("auto", "cpu") == "sparse"
+    assert env_lib.mjx_jacobian("auto", "gpu") == "dense"
+    assert env_lib.mjx_jacobian("dense", "cpu") == "dense"
+    with pytest.raises(ValueError, match="env.jacobian"):
+        env_lib.mjx_jacobian("cholesky")
+    want = (mujoco.mjtJacobian.mjJAC_SPARSE if jax.default_backend() == "cpu"
+            else mujoco.mjtJacobian.mjJAC_AUTO)
+    assert int(tap_env.mjx_model.opt.jacobian) == int(want)
+    assert int(tap_env.mj_model.opt.jacobian) == int(mujoco.mjtJacobian.mjJAC_AUTO)  # CPU copy as built
+
+
+WIDE = r"""
+import jax, jax.numpy as jnp, numpy as np
+from l2m_jax import env as env_lib, jax_setup
+jax_setup.enable_compilation_cache()
+c = env_lib.default_config(); c.scene.hand = "locked"
+e = env_lib.TouchEnv(c)
+n = 256
+s = jax.jit(jax.vmap(e.reset))(jax.random.split(jax.random.PRNGKey(0), n))
+step = jax.jit(jax.vmap(e.step))
+for _ in range(3):
+    s = step(s, jnp.zeros((n, e.action_size)))
+assert np.isfinite(np.asarray(s.obs)).all()
+print("OK", s.obs.shape)
+"""
+
+
+def test_a_wide_batch_steps_on_cpu():
+    """256 worlds at once on the CPU: with a dense mass matrix XLA:CPU deadlocked here (no error,
+    no progress; 64 still ran), which is why ``env.jacobian = auto`` picks the sparse one on CPU
+    backends."""
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, JAX_PLATFORMS="cpu")
+    res = subprocess.run([sys.executable, "-c", WIDE], env=env, capture_output=True, text=True,
+                         timeout=900)
+    assert res.returncode == 0 and "OK" in res.stdout, res.stdout[-2000:] + res.stderr[-3000:]
