@@ -40,6 +40,11 @@ def default_config() -> config_dict.ConfigDict:
     # MJX mass matrix: dense | sparse | auto (sparse on a CPU backend, where XLA's batched dense
     # Cholesky deadlocks at wide vmap batches (REFERENCE.md "Pitfalls"); dense on GPUs)
     c.jacobian = "auto"
+    # matmul precision of the MJX physics: "highest" (true float32) or "default" (JAX's choice:
+    # TF32 on Ampere/Hopper GPUs, 10-bit mantissas, which makes MJX training unstable:
+    # mujoco_playground issue 86) or any other jax_default_matmul_precision value. The policy
+    # and value networks keep JAX's default either way.
+    c.physics_precision = "highest"
     c.sim_dt = 0.002                      # physics step (s)
     c.ctrl_dt = 0.01                      # control step (s): 5 physics steps
     c.episode_seconds = 2.5

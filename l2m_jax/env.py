@@ -22,7 +22,9 @@ What one step does, in order:
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import functools
 from typing import Any
 
 import jax
@@ -71,6 +73,26 @@ def _with_jacobian(m: mujoco.MjModel, choice: str) -> mujoco.MjModel:
     return m
 
 
+PRECISIONS = ("highest", "float32", "high", "tensorfloat32", "bfloat16", "fastest", "default")
+
+
+def physics_precision(choice: str):
+    """The context the MJX physics is traced in: ``jax.default_matmul_precision(choice)``, or
+    JAX's default for ``"default"``."""
+    if choice not in PRECISIONS:
+        raise ValueError(f"env.physics_precision must be one of {PRECISIONS}, not {choice!r}")
+    return contextlib.nullcontext() if choice == "default" else jax.default_matmul_precision(choice)
+
+
+def _in_physics_precision(method):
+    """Trace ``method`` (physics, touch geometry, observation) at ``env.physics_precision``."""
+    @functools.wraps(method)
+    def traced(self, *args, **kwargs):
+        with self._precision():
+            return method(self, *args, **kwargs)
+    return traced
+
+
 class TouchEnv:
     """Tap or swipe on the simulated phone. ``reset``/``step`` are pure and jittable."""
 
@@ -84,6 +106,7 @@ class TouchEnv:
         n_sub = cfg.ctrl_dt / cfg.sim_dt
         if abs(n_sub - round(n_sub)) > 1e-6 or round(n_sub) < 1:
             raise ValueError(f"ctrl_dt ({cfg.ctrl_dt}) must be a multiple of sim_dt ({cfg.sim_dt})")
+        physics_precision(cfg.get("physics_precision", "highest"))   # validates
         self.config = cfg
         self.operator = cfg.operator
         self.n_substeps = int(round(n_sub))
@@ -142,7 +165,8 @@ class TouchEnv:
         d = mjx.make_data(self.mj_model, impl=self.config.impl)
         d = d.replace(qpos=jnp.asarray(cpu.qpos, jnp.float32), act=jnp.asarray(cpu.act, jnp.float32),
                       ctrl=jnp.asarray(cpu.ctrl, jnp.float32))
-        return jax.jit(mjx.forward)(self.mjx_model, d)
+        with self._precision():
+            return jax.jit(mjx.forward)(self.mjx_model, d)
 
     # ---------------------------------------------------------------- tasks
     def _sample_task(self, key, level):
@@ -179,6 +203,7 @@ class TouchEnv:
                 "phase": jnp.int32(0), "task_level": jnp.asarray(level, jnp.int32)}
 
     # ---------------------------------------------------------------- reset / step
+    @_in_physics_precision
     def reset(self, rng: jax.Array) -> State:
         level = jnp.int32(self.config.curriculum.start_level)
         return self._reset_from_rest(rng, level)
@@ -205,11 +230,13 @@ class TouchEnv:
         return State(data=data, obs=obs, reward=jnp.float32(0.0), done=jnp.float32(0.0),
                      metrics=_zero_metrics(), info=info)
 
+    @_in_physics_precision
     def step(self, state: State, action: jax.Array) -> State:
         stepped, aux = self.advance(state, action)
         return self._maybe_restart(stepped, aux["done"], aux["success"] & aux["finite"],
                                    aux["k_reset"], aux["k_chain"])
 
+    @_in_physics_precision
     def advance(self, state: State, action: jax.Array):
         """One control step without the restart of ended episodes (:meth:`step` adds it).
         Returns the new state and a dict of what happened (touch reading, events)."""
@@ -296,6 +323,9 @@ class TouchEnv:
         data, _ = jax.lax.scan(body, data, None, length=self.n_substeps)
         return data
 
+    def _precision(self):
+        return physics_precision(self.config.get("physics_precision", "highest"))
+
     def _touch(self, tip, info, tol):
         radius = info["width_mm"] / 2 + tol
         return touch.sense(tip, self.config.scene.fingertip_radius, self.screen, info["contact"],
@@ -311,6 +341,7 @@ class TouchEnv:
     def _phone_mm_to_world(self, p_mm):
         return phone_mm_to_world(p_mm, self.screen, xp=jnp)
 
+    @_in_physics_precision
     def _observation(self, data, info, touch_state):
         return observation(self._layout, data.act, info, touch_state, self.screen,
                            self.operator, self.n_steps, xp=jnp)

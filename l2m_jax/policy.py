@@ -30,15 +30,30 @@ def _swish(x, xp=np):
     return x * 0.5 * (1.0 + xp.tanh(0.5 * x))
 
 
-def forward(layers, obs_mean, obs_std, obs, action_size: int, xp=np):
-    """The exported policy network: normalise, swish MLP, tanh of the action means. ``xp`` is
-    numpy (CPU runner) or jax.numpy (batched synthesis)."""
+def network_output(layers, obs_mean, obs_std, obs, xp=np):
+    """The raw output ``[loc, scale]`` of the exported network (normalise, swish MLP)."""
     x = (obs - obs_mean) / obs_std
     for i, (w, b) in enumerate(layers):
         x = x @ w + b
         if i < len(layers) - 1:
             x = _swish(x, xp)
-    return xp.tanh(x[..., :action_size])
+    return x
+
+
+def forward(layers, obs_mean, obs_std, obs, action_size: int, xp=np):
+    """The exported policy network's deterministic action, ``tanh(loc)``. ``xp`` is numpy (CPU
+    runner) or jax.numpy (batched synthesis)."""
+    return xp.tanh(network_output(layers, obs_mean, obs_std, obs, xp)[..., :action_size])
+
+
+def sample_jax(layers, obs_mean, obs_std, obs, action_size: int, key, min_std: float = 1e-3):
+    """An action drawn as in training (Brax's tanh-Gaussian: ``scale = softplus(s) + min_std``),
+    in JAX: for diagnostics that need the exploring policy, not the deterministic one."""
+    import jax
+    import jax.numpy as jnp
+    x = network_output(layers, obs_mean, obs_std, obs, jnp)
+    loc, scale = x[..., :action_size], jax.nn.softplus(x[..., action_size:]) + min_std
+    return jnp.tanh(loc + scale * jax.random.normal(key, loc.shape))
 
 
 class Policy:

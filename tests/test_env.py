@@ -190,3 +190,20 @@ def test_a_wide_batch_steps_on_cpu():
     res = subprocess.run([sys.executable, "-c", WIDE], env=env, capture_output=True, text=True,
                          timeout=900)
     assert res.returncode == 0 and "OK" in res.stdout, res.stdout[-2000:] + res.stderr[-3000:]
+
+
+def test_physics_is_traced_at_full_float32(tap_env, batched):
+    """On Ampere/Hopper GPUs JAX's default float32 matmul is TF32 (10-bit mantissa); the env traces
+    its physics, touch geometry and observation at ``env.physics_precision = "highest"``. Every
+    dot in the step must carry it (the policy network, outside the env, keeps JAX's default)."""
+    import re
+    from l2m_jax import env as env_lib
+    reset, _ = batched
+    s = jax.tree_util.tree_map(lambda x: x[0], reset(jax.random.split(jax.random.PRNGKey(0), 4)))
+    txt = jax.jit(tap_env.step).lower(s, jnp.zeros(tap_env.action_size)).as_text()
+    dots = re.findall(r"dot_general[^\n]*", txt)
+    assert len(dots) > 50
+    assert all("precision = [HIGHEST, HIGHEST]" in d for d in dots), \
+        [d for d in dots if "HIGHEST" not in d][:3]
+    with pytest.raises(ValueError, match="physics_precision"):
+        env_lib.physics_precision("double")

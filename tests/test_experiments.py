@@ -46,3 +46,19 @@ def test_aitw_demo_runs(ckpts, tmp_path):
     doc = json.loads((tmp_path / "aitw_demo.json").read_text())
     ep = doc["episodes"]["sample_episode_clock"]
     assert ep["events"] == 8 and 0.0 <= ep["error_rate"]["mean"] <= 1.0
+
+
+def test_nonfinite_count_runs(ckpts, tmp_path):
+    from experiments import nonfinite
+    out = tmp_path / "nf.json"
+    rc = nonfinite.main(["--checkpoint", str(ckpts / "tap_normal.npz"), "--worlds", "4",
+                         "--steps", "40", "--level", "0", "--precisions", "highest",
+                         "--out", str(out)])
+    assert rc == 0
+    doc = json.loads(out.read_text())
+    (row,) = doc["rows"]
+    assert row["precision"] == "highest" and row["jacobian"] in ("dense", "sparse")
+    assert 0 <= row["nonfinite_episodes"] <= row["episodes"] and row["successes"] <= row["episodes"]
+    assert len(row["events"]) == min(row["nonfinite_episodes"], 200)
+    with pytest.raises(SystemExit):
+        nonfinite.main(["--checkpoint", str(ckpts / "tap_normal.npz"), "--level", "99"])
