@@ -142,9 +142,10 @@ def _write_trajectories(path: Path, results, opts) -> None:
 
 
 def summary_table(summary: dict) -> str:
+    w = summary["workers"]
     lines = [f"synthesised {summary['runs']} runs of {len(summary['episodes'])} episode(s) "
-             f"from {summary['log']} in {summary['wall_time_s']:.1f} s ({summary['workers']} "
-             f"worker(s))", ""]
+             f"from {summary['log']} in {summary['wall_time_s']:.1f} s "
+             f"({f'{w} worker(s)' if isinstance(w, int) else w})", ""]
     for ep in summary["episodes"]:
         d, e, f = ep["duration_s"], ep["error_rate"], ep["effort_total"]
         lines.append(f"episode {ep['episode']} ({ep['operators']} operators, posture "

@@ -254,8 +254,9 @@ def synthesize(log: str | Path, out: str | Path, opts: Options, *, progress: boo
                                  "use --backend cpu")
         out.mkdir(parents=True, exist_ok=True)
         results = synthesize_batched(plans, opts, progress)
+        where = f"mjx backend, {opts.devices or 'all local'} device(s)"
         summary = outputs.write_all(out, log, episodes, plans, results, used, opts,
-                                    time.time() - t_start, f"mjx x{opts.devices or 'all'}")
+                                    time.time() - t_start, where)
         echo(outputs.summary_table(summary))
         return summary
     if opts.backend != "cpu":
