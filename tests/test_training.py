@@ -122,7 +122,7 @@ def test_policy_file_errors(tmp_path):
 def test_ppo_raises_the_return_of_an_easy_task(easy, tmp_path):
     env, cfg, _ = easy
     cfg = cfg.copy_and_resolve_references()
-    cfg.total_steps = 200 * cfg.batch_size * cfg.num_minibatches * cfg.unroll_length
+    cfg.total_steps = 200 * ppo.steps_per_iteration(cfg)
     rows = []
     out = ppo.train(env, cfg, tmp_path / "run", progress=rows.append)
     ret = np.array([r["mean_return"] for r in rows if np.isfinite(r["mean_return"])])
@@ -168,7 +168,7 @@ def test_kill_and_resume_continues_the_run(tmp_path):
     it_saved = int(meta["iterations"])
     assert it_saved >= 3 and int(saved.iteration) == it_saved
     # resume for a few more iterations in a fresh process
-    more = (it_saved + 4) * p.batch_size * p.num_minibatches * p.unroll_length
+    more = (it_saved + 4) * ppo.steps_per_iteration(p)
     args = _cli(run, ["--resume"])
     args[args.index("--total-steps") + 1] = str(more)
     res = subprocess.run(args, capture_output=True, text=True, env=env, timeout=600,

@@ -87,6 +87,11 @@ class VmapEnv:
         self.step = jax.vmap(env.step)
 
 
+def steps_per_iteration(cfg) -> int:
+    """Env steps of one training iteration: ``batch_size * num_minibatches * unroll_length``."""
+    return cfg.batch_size * cfg.num_minibatches * cfg.unroll_length
+
+
 def make_networks(obs_size: int, act_size: int, cfg) -> ppo_networks.PPONetworks:
     normalize = (running_statistics.normalize if cfg.normalize_observations
                  else (lambda x, y: x))
@@ -130,7 +135,7 @@ class Trainer:
         self.replicated = parallel.replicated(self.mesh)
         self.env_ids = parallel.split_batch(jnp.arange(cfg.num_envs), self.mesh)
         self.unrolls_per_iter = cfg.batch_size * cfg.num_minibatches // cfg.num_envs
-        self.steps_per_iter = cfg.batch_size * cfg.num_minibatches * cfg.unroll_length
+        self.steps_per_iter = steps_per_iteration(cfg)
         total_iters = int(np.ceil(cfg.total_steps / self.steps_per_iter))
         self.networks = make_networks(self.env.observation_size, self.env.action_size, cfg)
         self.make_policy = ppo_networks.make_inference_fn(self.networks)

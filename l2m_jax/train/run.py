@@ -135,7 +135,7 @@ def main(operator: str, argv=None) -> int:
           f"{ppo_cfg.num_envs} envs on {args.devices or jax.local_device_count()} x "
           f"{jax.devices()[0].device_kind} ({jax.default_backend()}), "
           f"run dir {run_dir}", flush=True)
-    steps_per_iter = ppo_cfg.batch_size * ppo_cfg.num_minibatches * ppo_cfg.unroll_length
+    steps_per_iter = ppo.steps_per_iteration(ppo_cfg)
     print(f"compiling the training iteration ({steps_per_iter:,} env steps each); the first line "
           f"comes after it (minutes on a CPU, where MJX runs ~750 env steps/s)", flush=True)
     (Path(run_dir)).mkdir(parents=True, exist_ok=True)
