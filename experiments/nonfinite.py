@@ -84,7 +84,7 @@ def main(argv=None) -> int:
     import jax
     import jax.numpy as jnp
     from l2m_jax import config as config_lib, env as env_lib, policy as policy_lib
-    from l2m_jax.runner import _env_config
+    from l2m_jax.runner import env_config_of
 
     pol = policy_lib.load(args.checkpoint)
     stored = dict(pol.env_config)
@@ -97,7 +97,7 @@ def main(argv=None) -> int:
     device = jax.devices()[0].device_kind
     rows = []
     for precision in args.precisions:
-        cfg = _env_config(stored)
+        cfg = env_config_of(stored)
         if not 0 <= args.level < len(cfg.curriculum.levels):
             p.error(f"--level {args.level} outside the curriculum's 0..{len(cfg.curriculum.levels) - 1}")
         cfg.curriculum.start_level = args.level

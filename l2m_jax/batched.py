@@ -20,7 +20,7 @@ import numpy as np
 from l2m_jax import parallel, touch
 from l2m_jax import env as env_lib
 from l2m_jax.policy import Policy, forward
-from l2m_jax.runner import BodyState, Outcome, Task, Trajectory, _env_config
+from l2m_jax.runner import BodyState, Outcome, Task, Trajectory, env_config_of
 
 REASONS = ("running", "success", "timeout", "out_of_bounds", "swipe_broken", "nonfinite")
 
@@ -30,7 +30,7 @@ class BatchedRunner:
 
     def __init__(self, policies: dict[str, Policy], devices: int | None = None):
         first = next(iter(policies.values()))
-        base = _env_config(first.env_config)
+        base = env_config_of(first.env_config)
         self.envs, self.params = {}, {}
         for op, pol in policies.items():
             cfg = base.copy_and_resolve_references()

@@ -95,11 +95,11 @@ class Runner:
             raise ValueError("Runner needs at least one policy")
         self.policies = policies
         first = next(iter(policies.values()))
-        self.config = _env_config(first.env_config)
+        self.config = env_config_of(first.env_config)
         if posture is not None:
             self.config.scene.posture = posture
         for name, pol in policies.items():
-            other = _env_config(pol.env_config)
+            other = env_config_of(pol.env_config)
             for key in ("hand", "solver", "iterations", "ls_iterations"):
                 if other.scene[key] != self.config.scene[key]:
                     raise ValueError(f"policy {name!r} was trained with scene.{key}="
@@ -268,7 +268,7 @@ def _down(first_down):
     return first_down[0], first_down[1]
 
 
-def _env_config(d: dict) -> config_dict.ConfigDict:
+def env_config_of(d: dict) -> config_dict.ConfigDict:
     """The environment config stored in a policy file, on top of today's defaults."""
     cfg = config_lib.default_config()
     _merge(cfg, d)

@@ -159,9 +159,9 @@ def test_fingertip_pressed_hard_stays_on_the_screen(newtons):
 
 def test_policies_from_before_the_contact_settings_keep_their_physics():
     from l2m_jax import config
-    from l2m_jax.runner import _env_config
-    old = _env_config({"scene": {"hand": "locked"}})
+    from l2m_jax.runner import env_config_of
+    old = env_config_of({"scene": {"hand": "locked"}})
     assert tuple(old.scene.contact_solref) == config.LEGACY_SCENE["contact_solref"]
     assert old.scene.screen_depth_mm == config.LEGACY_SCENE["screen_depth_mm"]
-    new = _env_config(config.default_config().to_dict())
+    new = env_config_of(config.default_config().to_dict())
     assert tuple(new.scene.contact_solref) == scene.SceneConfig().contact_solref
