@@ -158,6 +158,7 @@ class TouchEnv:
         mujoco.mj_forward(m, d)
         return d
 
+    @_in_physics_precision
     def _rest_data(self):
         """The rest state as MJX data (made with ``make_data`` so that both implementations,
         jax and warp, get the field layout they expect under ``vmap``)."""
@@ -165,8 +166,7 @@ class TouchEnv:
         d = mjx.make_data(self.mj_model, impl=self.config.impl)
         d = d.replace(qpos=jnp.asarray(cpu.qpos, jnp.float32), act=jnp.asarray(cpu.act, jnp.float32),
                       ctrl=jnp.asarray(cpu.ctrl, jnp.float32))
-        with self._precision():
-            return jax.jit(mjx.forward)(self.mjx_model, d)
+        return jax.jit(mjx.forward)(self.mjx_model, d)
 
     # ---------------------------------------------------------------- tasks
     def _sample_task(self, key, level):
