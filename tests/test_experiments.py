@@ -22,6 +22,7 @@ def ckpts(tmp_path_factory):
     ("velocity", [], "velocity.png"),
     ("effort", [], "effort.png"),
     ("dtw", [], None),
+    ("screen_map", ["--grid", "2", "2", "--runs", "1"], "screen_map.png"),
 ])
 def test_experiment_runs(name, extra, figure, ckpts, tmp_path):
     import importlib
@@ -31,7 +32,7 @@ def test_experiment_runs(name, extra, figure, ckpts, tmp_path):
                    "--out", str(tmp_path), *extra])
     assert rc == 0
     doc = json.loads((tmp_path / f"{name}.json").read_text())
-    assert doc["runs"] == 2 and "commit" in doc
+    assert doc["runs"] == (1 if name == "screen_map" else 2) and "commit" in doc
     if name != "ffitts_1d":
         assert "accurate" in doc["missing_styles"]          # no tap_accurate checkpoint here
     if figure:
@@ -62,3 +63,23 @@ def test_nonfinite_count_runs(ckpts, tmp_path):
     assert len(row["events"]) == min(row["nonfinite_episodes"], 200)
     with pytest.raises(SystemExit):
         nonfinite.main(["--checkpoint", str(ckpts / "tap_normal.npz"), "--level", "99"])
+
+
+def test_screen_map_grid_covers_the_screen_and_chains(ckpts, tmp_path):
+    from experiments import screen_map
+    from l2m_jax import config
+    from l2m_jax import env as env_lib
+    phone = config.scene_config(env_lib.default_config()).phone
+    xs, ys = screen_map.button_grid(phone, 3, 5, 10.0)
+    # buttons wholly on the screen (1 mm margin), corners reached, rows from the top down
+    assert xs[0] == -xs[-1] and abs(xs[-1] + 5 + 1 - phone.screen_w_mm / 2) < 1e-9
+    assert ys[0] > ys[-1] and abs(ys[0] + 5 + 1 - phone.screen_h_mm / 2) < 1e-9
+    with pytest.raises(ValueError, match="does not fit"):
+        screen_map.button_grid(phone, 2, 2, phone.screen_w_mm)
+    rc = screen_map.main(["--runs", "1", "--grid", "1", "2", "--start", "chained",
+                          "--checkpoints", str(ckpts), "--out", str(tmp_path)])
+    assert rc == 0
+    doc = json.loads((tmp_path / "screen_map.json").read_text())
+    cells = doc["styles"]["normal"]["cells"]
+    assert doc["start"] == "chained" and len(cells) == 2
+    assert all(c["n"] + c["start_failures"] == 1 for c in cells)
