@@ -66,6 +66,10 @@ def default_config() -> config_dict.ConfigDict:
         width_mm=config_dict.placeholder(float),
         tolerance_mm=config_dict.placeholder(float),
         margin_mm=1.0,                    # keep the whole button this far inside the screen
+        # Training emphasis (taps): with probability focus_prob the target is drawn from
+        # focus_box_mm = (x0, y0, x1, y1), phone frame mm, instead of the whole screen.
+        focus_prob=0.0,
+        focus_box_mm=config_dict.placeholder(tuple),
     ))
     c.swipe = config_dict.ConfigDict(dict(
         min_length_mm=20.0, max_length_mm=100.0, region_radius_mm=8.0,

@@ -107,6 +107,7 @@ class TouchEnv:
         if abs(n_sub - round(n_sub)) > 1e-6 or round(n_sub) < 1:
             raise ValueError(f"ctrl_dt ({cfg.ctrl_dt}) must be a multiple of sim_dt ({cfg.sim_dt})")
         physics_precision(cfg.get("physics_precision", "highest"))   # validates
+        _check_focus(cfg)
         self.config = cfg
         self.operator = cfg.operator
         self.n_substeps = int(round(n_sub))
@@ -116,6 +117,12 @@ class TouchEnv:
         self.index = scene.scene_index(self.mj_model)
         self.phone = self.scene_config.phone
         self.screen = touch.Screen.from_scene(self.index, self.phone)
+        if cfg.target.focus_prob > 0:
+            half = np.asarray(self.screen.half_mm)
+            x0, y0, x1, y1 = cfg.target.focus_box_mm
+            if x1 < -half[0] or x0 > half[0] or y1 < -half[1] or y0 > half[1]:
+                raise ValueError(f"target.focus_box_mm {(x0, y0, x1, y1)} lies off the "
+                                 f"{2 * half[0]:g} x {2 * half[1]:g} mm screen")
         self.mjx_model = mjx.put_model(_with_jacobian(self.mj_model, cfg.get("jacobian", "auto")),
                                        impl=cfg.impl)
         self.levels = curriculum.level_table(cfg.curriculum.levels)
@@ -182,6 +189,14 @@ class TouchEnv:
         if self.operator == "tap":
             room = half - width / 2 - cfg.target.margin_mm
             target = _grid_point(jnp.stack([k_x, k_y]), room, diff.grid_mm)
+            if cfg.target.focus_prob > 0:   # keys of their own: without focus, draws unchanged
+                k_use, k_box = jax.random.split(jax.random.fold_in(key, 1))
+                box = jnp.asarray(cfg.target.focus_box_mm, jnp.float32)
+                lo, hi = jnp.clip(box[:2], -room, room), jnp.clip(box[2:], -room, room)
+                focused = _snap(lo + jax.random.uniform(k_box, (2,)) * (hi - lo),
+                                diff.grid_mm, lo, hi)
+                use = jax.random.uniform(k_use) < cfg.target.focus_prob
+                target = jnp.where(use, focused, target)
             return target, width, target
         # swipe: a direction, a length that fits, a start such that the end is on the screen
         r = cfg.swipe.region_radius_mm
@@ -413,6 +428,22 @@ def _zero_metrics() -> dict:
 
 def _tree_where(cond, a, b):
     return jax.tree_util.tree_map(lambda x, y: jnp.where(cond, x, y), a, b)
+
+
+def _check_focus(cfg) -> None:
+    t = cfg.target
+    if not 0.0 <= t.focus_prob <= 1.0:
+        raise ValueError(f"target.focus_prob must be in [0, 1], not {t.focus_prob}")
+    if t.focus_prob == 0:
+        return
+    if cfg.operator != "tap":
+        raise ValueError("target.focus_prob applies to taps only")
+    box = t.focus_box_mm
+    if box is None or len(box) != 4 or not all(np.isfinite(v) for v in box):
+        raise ValueError(f"target.focus_prob = {t.focus_prob} needs target.focus_box_mm = "
+                         f"(x0, y0, x1, y1) in mm, not {box!r}")
+    if box[0] > box[2] or box[1] > box[3]:
+        raise ValueError(f"target.focus_box_mm {tuple(box)}: needs x0 <= x1 and y0 <= y1")
 
 
 def _grid_point(keys, room, grid_mm):

@@ -207,3 +207,44 @@ def test_physics_is_traced_at_full_float32(tap_env, batched):
         [d for d in dots if "HIGHEST" not in d][:3]
     with pytest.raises(ValueError, match="physics_precision"):
         env_lib.physics_precision("double")
+
+
+def test_focus_box_draws_that_share_of_targets_from_it(tap_env):
+    """target.focus_prob / focus_box_mm: that share of the targets comes from the box (clipped
+    to the screen, on the level's grid); the other draws are the unfocused environment's."""
+    from l2m_jax import env as env_lib
+    cfg = env_lib.default_config()
+    box = (-30.0, -80.0, 30.0, -45.0)            # reaches past the bottom of the screen
+    cfg.target.focus_prob = 0.5
+    cfg.target.focus_box_mm = box
+    env = env_lib.TouchEnv(cfg)
+    keys = jax.random.split(jax.random.PRNGKey(7), 512)
+    level = len(env.levels) - 1
+    focused, _, _ = jax.jit(jax.vmap(lambda k: env._sample_task(k, level)))(keys)
+    plain, width, _ = jax.jit(jax.vmap(lambda k: tap_env._sample_task(k, level)))(keys)
+    focused, plain, width = map(np.asarray, (focused, plain, width))
+    moved = np.any(focused != plain, axis=1)
+    assert 0.40 < moved.mean() < 0.60
+    room = np.asarray(env.screen.half_mm) - width[:, None] / 2 - cfg.target.margin_mm
+    f = focused[moved]
+    assert np.all(f >= np.maximum(box[:2], -room[moved]) - 1e-4)
+    assert np.all(f <= np.minimum(box[2:], room[moved]) + 1e-4)
+    grid = float(env.levels[level, 2])
+    on_grid = np.abs(f / grid - np.round(f / grid)) < 1e-3
+    at_edge = np.abs(np.abs(f) - room[moved]) < 1e-4          # clipped to the screen's room
+    assert np.all(on_grid | at_edge)
+
+
+@pytest.mark.parametrize("prob,box,message", [
+    (1.5, (-10.0, -10.0, 10.0, 10.0), "must be in"),
+    (0.5, None, "needs target.focus_box_mm"),
+    (0.5, (10.0, -10.0, -10.0, 10.0), "x0 <= x1"),
+    (0.5, (-10.0, 200.0, 10.0, 300.0), "off the"),
+])
+def test_focus_box_errors_name_the_setting(prob, box, message):
+    from l2m_jax import env as env_lib
+    cfg = env_lib.default_config()
+    cfg.target.focus_prob = prob
+    cfg.target.focus_box_mm = box
+    with pytest.raises(ValueError, match=message):
+        env_lib.TouchEnv(cfg)
