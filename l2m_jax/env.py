@@ -107,22 +107,17 @@ class TouchEnv:
         if abs(n_sub - round(n_sub)) > 1e-6 or round(n_sub) < 1:
             raise ValueError(f"ctrl_dt ({cfg.ctrl_dt}) must be a multiple of sim_dt ({cfg.sim_dt})")
         physics_precision(cfg.get("physics_precision", "highest"))   # validates
-        _check_focus(cfg)
         self.config = cfg
         self.operator = cfg.operator
         self.n_substeps = int(round(n_sub))
         self.n_steps = int(round(cfg.episode_seconds / cfg.ctrl_dt))
         self.scene_config = scene_config(cfg)
+        phone = self.scene_config.phone
+        _check_focus(cfg, (phone.screen_w_mm / 2, phone.screen_h_mm / 2))
         self.mj_model = scene.mjx_model(self.scene_config)
         self.index = scene.scene_index(self.mj_model)
         self.phone = self.scene_config.phone
         self.screen = touch.Screen.from_scene(self.index, self.phone)
-        if cfg.target.focus_prob > 0:
-            half = np.asarray(self.screen.half_mm)
-            x0, y0, x1, y1 = cfg.target.focus_box_mm
-            if x1 < -half[0] or x0 > half[0] or y1 < -half[1] or y0 > half[1]:
-                raise ValueError(f"target.focus_box_mm {(x0, y0, x1, y1)} lies off the "
-                                 f"{2 * half[0]:g} x {2 * half[1]:g} mm screen")
         self.mjx_model = mjx.put_model(_with_jacobian(self.mj_model, cfg.get("jacobian", "auto")),
                                        impl=cfg.impl)
         self.levels = curriculum.level_table(cfg.curriculum.levels)
@@ -430,7 +425,8 @@ def _tree_where(cond, a, b):
     return jax.tree_util.tree_map(lambda x, y: jnp.where(cond, x, y), a, b)
 
 
-def _check_focus(cfg) -> None:
+def _check_focus(cfg, half_mm) -> None:
+    """Validate target.focus_prob / focus_box_mm against the screen (half extents, mm)."""
     t = cfg.target
     if not 0.0 <= t.focus_prob <= 1.0:
         raise ValueError(f"target.focus_prob must be in [0, 1], not {t.focus_prob}")
@@ -442,8 +438,13 @@ def _check_focus(cfg) -> None:
     if box is None or len(box) != 4 or not all(np.isfinite(v) for v in box):
         raise ValueError(f"target.focus_prob = {t.focus_prob} needs target.focus_box_mm = "
                          f"(x0, y0, x1, y1) in mm, not {box!r}")
-    if box[0] > box[2] or box[1] > box[3]:
+    x0, y0, x1, y1 = box
+    if x0 > x1 or y0 > y1:
         raise ValueError(f"target.focus_box_mm {tuple(box)}: needs x0 <= x1 and y0 <= y1")
+    hx, hy = half_mm
+    if x1 < -hx or x0 > hx or y1 < -hy or y0 > hy:
+        raise ValueError(f"target.focus_box_mm {tuple(box)} lies off the "
+                         f"{2 * hx:g} x {2 * hy:g} mm screen")
 
 
 def _grid_point(keys, room, grid_mm):
