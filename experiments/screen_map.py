@@ -9,6 +9,7 @@ rate (success with no wrong touch-down) and median time to success per button, a
 import numpy as np
 
 from experiments import _common as C
+from l2m_jax.evaluate import button_room
 from l2m_jax.runner import Task
 
 
@@ -17,7 +18,7 @@ def button_grid(phone, cols: int, rows: int, width_mm: float, margin_mm: float =
     rows run from the top of the screen (+y) down."""
     if cols < 1 or rows < 1:
         raise ValueError(f"--grid {cols} {rows}: needs at least one column and one row")
-    half = np.array([phone.screen_w_mm, phone.screen_h_mm]) / 2 - width_mm / 2 - margin_mm
+    half = button_room(phone, width_mm, margin_mm)
     if np.any(half < 0):
         raise ValueError(f"a {width_mm:g} mm button does not fit on the "
                          f"{phone.screen_w_mm:g} x {phone.screen_h_mm:g} mm screen")
@@ -31,7 +32,7 @@ def tap_cell(runner, rng, target, width_mm, start, phone):
     14 mm button elsewhere. Returns None when that first tap failed."""
     state = None
     if start == "chained":
-        half = np.array([phone.screen_w_mm, phone.screen_h_mm]) / 2 - 8.0
+        half = button_room(phone, 14.0)
         first = tuple(float(v) for v in rng.uniform(-half, half))
         _, state, out0 = runner.run(Task("tap", first, 14.0), rng=rng)
         if not out0.success:

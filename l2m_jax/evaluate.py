@@ -8,9 +8,15 @@ import numpy as np
 from l2m_jax.runner import Runner, Task
 
 
+def button_room(phone, width_mm: float, margin_mm: float = 1.0) -> np.ndarray:
+    """Half extents (x, y; mm) of where a button's centre may lie with the whole button on the
+    screen, ``margin_mm`` inside its edge."""
+    return np.array([phone.screen_w_mm, phone.screen_h_mm]) / 2 - width_mm / 2 - margin_mm
+
+
 def random_targets(rng: np.random.Generator, n: int, width_mm: float, phone, margin_mm=1.0):
     """``n`` target centres uniform over the screen, the whole button on it, on the 1.25 mm grid."""
-    half = np.array([phone.screen_w_mm, phone.screen_h_mm]) / 2 - width_mm / 2 - margin_mm
+    half = button_room(phone, width_mm, margin_mm)
     pts = rng.uniform(-half, half, size=(n, 2))
     return np.round(pts / phone.grid_mm) * phone.grid_mm
 
