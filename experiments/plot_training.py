@@ -29,6 +29,8 @@ def main(argv=None) -> int:
     for item in args.mark:
         steps, sep, label = item.partition("=")
         try:
+            if not sep:
+                raise ValueError
             marks.append((float(steps), label))
         except ValueError:
             raise SystemExit(f"--mark {item!r}: expected STEPS=LABEL, e.g. 8.9e7=new physics")
