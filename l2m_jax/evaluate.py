@@ -45,3 +45,71 @@ def tap_success(runner: Runner, width_mm: float = 10.0, n: int = 200, seed: int 
             "errors_per_success": float(np.sum(out["errors"]) / max(s.sum(), 1)),
             "movement_time_s_median": float(np.nanmedian(out["movement_time_s"])) if s.any() else None,
             "reasons": reasons}
+
+
+SWIPE_DIRECTIONS = {"up": (0.0, 1.0), "down": (0.0, -1.0), "left": (-1.0, 0.0),
+                    "right": (1.0, 0.0)}
+
+
+def random_swipes(rng: np.random.Generator, n: int, phone, region_radius_mm: float = 8.0,
+                  min_length_mm: float = 20.0, max_length_mm: float = 100.0,
+                  margin_mm: float = 1.0) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """``n`` swipes, the four directions in turn, each of a length uniform in
+    [min_length_mm, max_length_mm] (capped by the screen along that direction), starting anywhere
+    that keeps both end regions wholly on the screen; the training distribution at tolerance 0.
+    Returns (direction, start_mm, end_mm) triples."""
+    room = button_room(phone, 2 * region_radius_mm, margin_mm)
+    names = list(SWIPE_DIRECTIONS)
+    out = []
+    for i in range(n):
+        name = names[i % 4]
+        unit = np.array(SWIPE_DIRECTIONS[name])
+        extent = 2 * room[1] if unit[0] == 0 else 2 * room[0]
+        hi_len = min(max_length_mm, extent)
+        if hi_len < min_length_mm:
+            raise ValueError(f"a {min_length_mm:g} mm swipe {name} does not fit on the "
+                             f"{phone.screen_w_mm:g} x {phone.screen_h_mm:g} mm screen")
+        length = rng.uniform(min_length_mm, hi_len)
+        lo = -room + np.maximum(-unit * length, 0.0)
+        hi = room - np.maximum(unit * length, 0.0)
+        start = lo + rng.uniform(size=2) * (hi - lo)
+        out.append((name, start, start + unit * length))
+    return out
+
+
+def swipe_success(runner: Runner, n: int = 200, seed: int = 0, chained: bool = False,
+                  region_radius_mm: float | None = None) -> dict:
+    """Share of ``n`` swipes (:func:`random_swipes`) that touch down in the start region and keep
+    contact until the end region, within the episode limit, with motor noise; overall, per
+    direction and per length band. ``chained``: each swipe starts where the previous ended."""
+    cfg = runner.config
+    r = cfg.swipe.region_radius_mm if region_radius_mm is None else region_radius_mm
+    rng = np.random.default_rng(seed)
+    swipes = random_swipes(rng, n, runner.scene_config.phone, r, cfg.swipe.min_length_mm,
+                           cfg.swipe.max_length_mm)
+    state, rows = None, []
+    for name, start, end in swipes:
+        traj, last, o = runner.run(Task("swipe", tuple(start), 2 * r, end_mm=tuple(end)),
+                                   state if chained else None, rng=rng)
+        state = last if (chained and o.success) else None
+        rows.append({"direction": name, "length_mm": float(np.hypot(*(end - start))),
+                     "success": bool(o.success), "reason": o.reason, "errors": int(o.errors),
+                     "time_s": (o.success_step + 1) * cfg.ctrl_dt if o.success else np.nan})
+
+    def summary(sel):
+        s = np.array([x["success"] for x in sel])
+        reasons = {}
+        for x in sel:
+            reasons[x["reason"]] = reasons.get(x["reason"], 0) + 1
+        times = [x["time_s"] for x in sel if x["success"]]
+        return {"n": len(sel), "success_rate": float(s.mean()) if len(sel) else None,
+                "time_s_median": float(np.median(times)) if times else None, "reasons": reasons}
+
+    bands = [(20, 40), (40, 60), (60, 80), (80, 100)]
+    return {**summary(rows), "chained": chained, "region_radius_mm": r,
+            "by_direction": {d: summary([x for x in rows if x["direction"] == d])
+                             for d in SWIPE_DIRECTIONS},
+            "by_length_mm": {f"{a}-{b}": summary([x for x in rows if a <= x["length_mm"] < b
+                                                  or (b == 100 and x["length_mm"] == 100)])
+                             for a, b in bands},
+            "runs": rows}

@@ -12,6 +12,7 @@ def ckpts(tmp_path_factory):
     d = tmp_path_factory.mktemp("ck")
     write_policy(d / "tap_normal.npz", hand="locked", seed=5)
     write_policy(d / "tap_fast.npz", hand="locked", seed=6, style="fast")
+    write_policy(d / "swipe.npz", hand="locked", seed=7, operator="swipe")
     return d
 
 
@@ -23,6 +24,7 @@ def ckpts(tmp_path_factory):
     ("effort", [], "effort.png"),
     ("dtw", [], None),
     ("screen_map", ["--grid", "2", "2", "--runs", "1"], "screen_map.png"),
+    ("success", [], None),
 ])
 def test_experiment_runs(name, extra, figure, ckpts, tmp_path):
     import importlib
@@ -37,6 +39,23 @@ def test_experiment_runs(name, extra, figure, ckpts, tmp_path):
         assert "accurate" in doc["missing_styles"]          # no tap_accurate checkpoint here
     if figure:
         assert (tmp_path / figure).stat().st_size > 1000
+
+
+def test_success_reports_taps_and_swipes_with_intervals(ckpts, tmp_path):
+    from experiments import success
+    rc = success.main(["--runs", "4", "--styles", "normal", "--checkpoints", str(ckpts),
+                       "--out", str(tmp_path)])
+    assert rc == 0
+    doc = json.loads((tmp_path / "success.json").read_text())
+    for d in [*doc["taps"]["normal"].values(), *doc["swipes"].values()]:
+        assert d["n"] == 4 and d["successes"] == round(d["success_rate"] * 4)
+        assert d["ci95"][0] <= d["success_rate"] <= d["ci95"][1]
+        assert sum(d["reasons"].values()) == 4
+    rest = doc["swipes"]["rest"]
+    assert [r["direction"] for r in rest["runs"]] == ["up", "down", "left", "right"]
+    assert all(v["n"] == 1 for v in rest["by_direction"].values())
+    assert sum(v["n"] for v in rest["by_length_mm"].values()) == 4
+    assert doc["swipes"]["chained"]["chained"] and doc["missing_swipe"] is None
 
 
 def test_aitw_demo_runs(ckpts, tmp_path):

@@ -1,0 +1,87 @@
+"""Success of the shipped operators on the issue's bar: taps on 10 mm buttons anywhere on the
+screen and swipes of 20-100 mm in the four directions, from rest and chained (each movement
+from where the previous one ended), within the episode limit, with motor noise; rates with
+Wilson 95 % intervals.
+
+    python -m experiments.success [--styles accurate normal fast] [--runs 200] [--width 10]
+        [--posture flat|handheld] [--no-swipe]
+"""
+
+import sys
+
+import numpy as np
+
+from experiments import _common as C
+from l2m_jax import evaluate
+from l2m_jax import policy as policy_lib
+from l2m_jax.analysis import stats
+from l2m_jax.runner import Runner
+from l2m_jax.synthesis import SynthesisError, find_checkpoint
+
+
+def _with_ci(d: dict) -> dict:
+    k = int(round(d["success_rate"] * d["n"]))
+    ci = stats.binomial_ci(k, d["n"])
+    return {**d, "successes": k, "ci95": [ci.lo, ci.hi]}
+
+
+def _line(name: str, d: dict) -> str:
+    return (f"{name}: {100 * d['success_rate']:.1f} % ({d['successes']}/{d['n']}, CI "
+            f"{100 * d['ci95'][0]:.1f}-{100 * d['ci95'][1]:.1f})")
+
+
+def main(argv=None) -> int:
+    p = C.parser("success", __doc__.split("\n\n")[0])
+    p.add_argument("--width", type=float, default=10.0, help="tap button diameter, mm (10)")
+    p.add_argument("--no-swipe", action="store_true", help="taps only")
+    args = p.parse_args(argv)
+    runners, missing = C.runners(args)
+    taps, lines = {}, []
+    for style, runner in runners.items():
+        taps[style] = {}
+        for start in ("rest", "chained"):
+            d = _with_ci(evaluate.tap_success(runner, args.width, args.runs, seed=args.seed,
+                                              chained=start == "chained"))
+            taps[style][start] = d
+            lines.append(_line(f"tap {style} {args.width:g} mm from {start}", d))
+            print(lines[-1], flush=True)
+    swipe, swipe_missing = {}, None
+    if not args.no_swipe:
+        try:
+            pol = policy_lib.load(find_checkpoint("swipe", None, args.posture, args.checkpoints))
+        except (SynthesisError, policy_lib.PolicyError) as e:
+            swipe_missing = str(e)
+            print(f"skipping swipes: {e}", file=sys.stderr)
+        else:
+            runner = Runner({"swipe": pol})
+            runners["swipe"] = runner
+            for start in ("rest", "chained"):
+                d = evaluate.swipe_success(runner, args.runs, seed=args.seed,
+                                           chained=start == "chained")
+                rows = d.pop("runs")
+                d = _with_ci(d)
+                d["by_direction"] = {k: _with_ci(v) if v["n"] else v
+                                     for k, v in d["by_direction"].items()}
+                d["by_length_mm"] = {k: _with_ci(v) if v["n"] else v
+                                     for k, v in d["by_length_mm"].items()}
+                d["runs"] = rows
+                swipe[start] = d
+                per = ", ".join(f"{k} {100 * v['success_rate']:.0f} %"
+                                for k, v in d["by_direction"].items() if v["n"])
+                lines.append(_line(f"swipe from {start}", d) + f" [{per}]")
+                print(lines[-1], flush=True)
+    prov = C.provenance({k: v for k, v in runners.items() if "tap" in v.policies})
+    if "swipe" in runners:
+        prov["checkpoints"]["swipe"] = {"path": runners["swipe"].policies["swipe"].path,
+                                        "record": runners["swipe"].policies["swipe"].meta.get(
+                                            "record", {})}
+    path = C.write(args.out, "success", {
+        "taps": taps, "swipes": swipe, "missing_styles": missing, "missing_swipe": swipe_missing,
+        "runs": args.runs, "width_mm": args.width, "posture": args.posture, "seed": args.seed,
+        "summary": lines, **prov})
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

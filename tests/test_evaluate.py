@@ -1,0 +1,43 @@
+"""Geometry of the evaluation tasks: buttons and swipes wholly on the screen, as specified."""
+
+import numpy as np
+import pytest
+
+from l2m_jax import config, evaluate
+from l2m_jax import env as env_lib
+
+PHONE = config.scene_config(env_lib.default_config()).phone
+
+
+def test_random_targets_keep_the_button_on_the_screen_on_the_grid():
+    pts = evaluate.random_targets(np.random.default_rng(0), 500, 10.0, PHONE)
+    room = evaluate.button_room(PHONE, 10.0)
+    assert np.all(np.abs(pts) <= room + PHONE.grid_mm / 2)
+    assert np.allclose(pts / PHONE.grid_mm, np.round(pts / PHONE.grid_mm))
+    # spread over the whole screen, not one part of it
+    assert np.all(pts.max(0) > 0.8 * room) and np.all(pts.min(0) < -0.8 * room)
+
+
+def test_random_swipes_cover_the_four_directions_and_lengths_that_fit():
+    r = 8.0
+    swipes = evaluate.random_swipes(np.random.default_rng(1), 400, PHONE, r, 20.0, 100.0)
+    room = evaluate.button_room(PHONE, 2 * r)
+    names = [s[0] for s in swipes]
+    assert names[:4] == ["up", "down", "left", "right"]
+    assert all(names.count(d) == 100 for d in evaluate.SWIPE_DIRECTIONS)
+    for name, start, end in swipes:
+        step = end - start
+        unit = np.array(evaluate.SWIPE_DIRECTIONS[name])
+        length = np.hypot(*step)
+        assert np.allclose(step, unit * length)                  # straight, in its direction
+        cap = 2 * (room[1] if unit[0] == 0 else room[0])
+        assert 20.0 <= length <= min(100.0, cap) + 1e-9
+        # both end regions wholly on the screen
+        assert np.all(np.abs(start) <= room + 1e-9) and np.all(np.abs(end) <= room + 1e-9)
+    vertical = [np.hypot(*(e - s)) for n, s, e in swipes if n in ("up", "down")]
+    assert max(vertical) > 90.0                                 # the long swipes are drawn
+
+
+def test_random_swipes_refuse_a_screen_too_small():
+    with pytest.raises(ValueError, match="does not fit"):
+        evaluate.random_swipes(np.random.default_rng(0), 4, PHONE, 8.0, 200.0, 300.0)
