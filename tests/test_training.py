@@ -184,3 +184,11 @@ def test_kill_and_resume_continues_the_run(tmp_path):
     assert np.abs(np.asarray(after) - np.asarray(before)).max() < \
         np.abs(np.asarray(after) - np.asarray(fresh)).max()
     assert (run / "policy.npz").exists()
+    # the run's config keeps every leg's command; a leg that would train another policy under
+    # the same run (here: another tap style) is refused before anything is built
+    legs = json.loads((run / "config.json").read_text())["legs"]
+    assert len(legs) == 2 and "--resume" in legs[1] and "--resume" not in legs[0]
+    res = subprocess.run(_cli(run, ["--resume", "--style", "accurate"]), capture_output=True,
+                         text=True, env=env, timeout=300,
+                         cwd=Path(__file__).resolve().parent.parent)
+    assert res.returncode == 2 and "reward.style: 'normal' -> 'accurate'" in res.stderr, res.stderr

@@ -127,6 +127,18 @@ def main(operator: str, argv=None) -> int:
     if args.resume and not (run_dir / "checkpoints").exists():
         print(f"error: --resume: no checkpoints in {run_dir}", file=sys.stderr)
         return 2
+    legs = []
+    if args.resume and (Path(run_dir) / "config.json").exists():
+        prev = json.loads((Path(run_dir) / "config.json").read_text())
+        try:
+            changed = resume_changes(prev["env"], env_cfg.to_dict())
+        except ValueError as e:
+            print(f"error: --resume {run_dir}: {e}; the run's own options were: "
+                  f"{' '.join(prev.get('argv', [])[1:])}", file=sys.stderr)
+            return 2
+        for line in changed:
+            print(f"note: since the last leg, env.{line}", flush=True)
+        legs = prev.get("legs", [prev.get("argv", [])])
     init_params = None
     if args.init is not None:
         init_params = load_params(args.init, env_cfg, ppo_cfg)
@@ -141,7 +153,8 @@ def main(operator: str, argv=None) -> int:
     (Path(run_dir)).mkdir(parents=True, exist_ok=True)
     ckpt_lib.write_json(Path(run_dir) / "config.json",
                         {"env": env_cfg.to_dict(), "ppo": ppo_cfg.to_dict(),
-                         "argv": sys.argv, "device": jax.devices()[0].device_kind})
+                         "argv": sys.argv, "legs": legs + [sys.argv],
+                         "device": jax.devices()[0].device_kind})
 
     def on_checkpoint(trainer, ts, summary):
         export_run_policy(run_dir, env, trainer, ts, summary)
@@ -153,6 +166,40 @@ def main(operator: str, argv=None) -> int:
     print(f"done: {out['env_steps']:,} env steps, level {out['level']}, "
           f"finished={out['finished']}; policy at {Path(run_dir) / 'policy.npz'}", flush=True)
     return 0
+
+
+# What a run *is*: a resumed leg that changes one of these trains another policy under the same
+# name (e.g. `--resume` without the run's `--style accurate`), so it is refused.
+IDENTITY_KEYS = ("operator", "reward.", "scene.posture", "scene.hand", "ctrl_dt", "sim_dt",
+                 "obs_time", "obs_control", "episode_seconds")
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def resume_changes(before: dict, after: dict) -> list[str]:
+    """The env config entries that differ between a run's last leg and this one, as
+    ``"key: old -> new"`` lines. Raises ValueError naming them if one defines the run
+    (:data:`IDENTITY_KEYS`); other changes (curriculum, physics settings) are allowed and shown."""
+    a = _flat(json.loads(json.dumps(before)))
+    b = _flat(json.loads(json.dumps(after)))
+    lines, identity = [], []
+    for key in sorted(set(a) | set(b)):
+        if a.get(key, "<absent>") != b.get(key, "<absent>"):
+            line = f"{key}: {a.get(key, '<absent>')!r} -> {b.get(key, '<absent>')!r}"
+            lines.append(line)
+            if any(key == k or (k.endswith(".") and key.startswith(k)) for k in IDENTITY_KEYS):
+                identity.append(line)
+    if identity:
+        raise ValueError("this leg would train a different policy: " + "; ".join(identity))
+    return lines
 
 
 def export_run_policy(run_dir, env, trainer, ts, summary) -> Path:
