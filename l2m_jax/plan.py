@@ -94,13 +94,21 @@ def _err(ep: Episode, e: Event, problem: str) -> LogError:
     return LogError(problem, file=ep.source, episode=ep.episode_id, step=e.step)
 
 
+# Start and end regions of a swipe that neither a UI box nor the log sizes: the regions the swipe
+# operator is trained on (2 x config.swipe.region_radius_mm), not the tap default.
+DEFAULT_SWIPE_MM = 16.0
+
+
 def plan_episode(episode: Episode, *, style: str = "normal", default_target_mm: float = 10.0,
-                 posture: Optional[str] = None, phone: Phone = Phone()) -> Plan:
+                 posture: Optional[str] = None, phone: Phone = Phone(),
+                 default_swipe_mm: float = DEFAULT_SWIPE_MM) -> Plan:
     """Turn an episode's events into motor operators.
 
     Args:
       style: tap style for events that do not carry their own (an event's ``style`` wins).
-      default_target_mm: target diameter when neither a UI box nor the log gives one.
+      default_target_mm: tap target diameter when neither a UI box nor the log gives one.
+      default_swipe_mm: the same for a swipe's start and end regions (default: the regions the
+        swipe operator is trained on).
       posture: ``"flat"`` or ``"handheld"``; default the episode's posture, else ``"flat"``.
       phone: the simulated phone; the log's pixels are scaled onto its screen.
 
@@ -112,6 +120,9 @@ def plan_episode(episode: Episode, *, style: str = "normal", default_target_mm: 
     if not (isinstance(default_target_mm, (int, float)) and math.isfinite(default_target_mm)
             and default_target_mm > 0):
         raise ValueError(f"default_target_mm must be a positive number, not {default_target_mm!r}")
+    if not (isinstance(default_swipe_mm, (int, float)) and math.isfinite(default_swipe_mm)
+            and default_swipe_mm > 0):
+        raise ValueError(f"default_swipe_mm must be a positive number, not {default_swipe_mm!r}")
     notes: list[str] = []
     if posture is None:
         posture = episode.posture or "flat"
@@ -176,7 +187,8 @@ def plan_episode(episode: Episode, *, style: str = "normal", default_target_mm: 
                 notes.append(f"step {e.step}: swipe path of {len(path_mm)} points; the "
                              "operator goes from the first to the last (all kept in path_mm)")
         box_mm = None
-        width, source = float(default_target_mm), "default"
+        width, source = float(default_swipe_mm if e.kind == "swipe" else default_target_mm), \
+            "default"
         if e.ui_box_px is not None:
             box_mm = _box_mm(e.ui_box_px, screen_px, phone)
             contains = (box_mm[0] - 1e-9 <= target[0] <= box_mm[2] + 1e-9

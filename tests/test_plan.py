@@ -119,7 +119,9 @@ def test_width_from_ui_box_aitw_example():
                 assert x0 <= op.target_mm[0] <= x1 and y0 <= op.target_mm[1] <= y1
                 assert op.width_mm == pytest.approx(max(2.0, min(20.0, min(x1 - x0, y1 - y0))))
             else:
-                assert op.source == "default" and op.width_mm == 10.0
+                # home/back taps on the navigation bar: the tap default; swipes: the swipe's
+                assert op.source == "default"
+                assert op.width_mm == (16.0 if op.kind == "swipe" else 10.0)
 
 
 def test_width_sources_and_clamping():
@@ -163,6 +165,11 @@ def test_aitw_swipe():
     (ep, _) = read_log(EXAMPLES / "aitw_example.tfrecord.gz")
     (op,) = [o for o in plan_episode(ep).operators if o.kind == "swipe"]
     assert op.end_mm[1] > op.target_mm[1] and op.box_mm is None
+    # unsized, the swipe's regions are those the swipe operator is trained on, not the tap default
+    from l2m_jax import config
+    assert (op.source, op.width_mm) == ("default", 2 * config.default_config().swipe.region_radius_mm)
+    taps = [o for o in plan_episode(ep).operators if o.kind == "tap" and o.source == "default"]
+    assert taps and all(o.width_mm == 10.0 for o in taps)
 
 
 # ------------------------------------------------------------------------ errors, style
