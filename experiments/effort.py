@@ -47,8 +47,12 @@ def main(argv=None) -> int:
     if names:
         axes[0].boxplot([data[s][0] for s in names], tick_labels=names)
         axes[1].boxplot([data[s][1] for s in names], tick_labels=names)
-    axes[0].set_ylabel("peak CE rate (%/s)")
-    axes[1].set_ylabel("total CE (%)")
+    # log scale: a few taps with long corrections reach 100x the median
+    axes[0].set_ylabel("peak CE rate (%/s, log scale)")
+    axes[1].set_ylabel("total CE (%, log scale)")
+    if names:
+        for ax in axes:
+            ax.set_yscale("log")
     fig.tight_layout()
     args.out.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out / "effort.png", dpi=120)

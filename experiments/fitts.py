@@ -67,10 +67,10 @@ def main(argv=None) -> int:
     for style, f in fits.items():
         ids = [c["id_bits"] for c in f["conditions"]]
         mts = [c["mt_mean_s"] for c in f["conditions"]]
-        ax.plot(ids, mts, "o", label=f"{style}: MT = {f['a_s']:.3f} + {f['b_s_per_bit']:.3f} ID, "
-                f"R2 {f['r2']:.2f}")
+        (dots,) = ax.plot(ids, mts, "o", label=f"{style}: MT = {f['a_s']:.3f} + "
+                          f"{f['b_s_per_bit']:.3f} ID, R2 {f['r2']:.2f}")
         xs = np.linspace(min(ids), max(ids), 10)
-        ax.plot(xs, f["a_s"] + f["b_s_per_bit"] * xs, "-", lw=1)
+        ax.plot(xs, f["a_s"] + f["b_s_per_bit"] * xs, "-", lw=1, color=dots.get_color())
     ax.set_xlabel("ID = log2(D/W + 1) (bits)")
     ax.set_ylabel("movement time (s)")
     ax.legend(fontsize=7)
