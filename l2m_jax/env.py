@@ -38,7 +38,8 @@ from l2m_jax import control, curriculum, noise, rest, reward, scene, touch
 from l2m_jax._mjx import mjx
 from l2m_jax.config import OPERATORS, default_config, scene_config  # noqa: F401 (re-exported)
 from l2m_jax.task import (effort_rate, goal_world, obs_layout, observation,  # noqa: F401
-                          phone_mm_to_world, task_events)
+                          phone_mm_to_world, swipe_max_length, swipe_start_bounds,
+                          task_events, SWIPE_DIRECTIONS)
 
 
 @struct.dataclass
@@ -197,12 +198,10 @@ class TouchEnv:
         r = cfg.swipe.region_radius_mm
         room = half - r - cfg.target.margin_mm
         direction = jax.random.randint(k_dir, (), 0, 4)     # up, down, left, right
-        unit = jnp.array([[0, 1], [0, -1], [-1, 0], [1, 0]], jnp.float32)[direction]
-        extent = jnp.where(direction < 2, 2 * room[1], 2 * room[0])
-        max_len = jnp.minimum(cfg.swipe.max_length_mm, extent)
+        unit = jnp.asarray(list(SWIPE_DIRECTIONS.values()), jnp.float32)[direction]
+        max_len = swipe_max_length(room, unit, cfg.swipe.max_length_mm, jnp)
         length = jax.random.uniform(k_len, (), minval=cfg.swipe.min_length_mm, maxval=max_len)
-        lo = -room + jnp.maximum(-unit * length, 0.0)
-        hi = room - jnp.maximum(unit * length, 0.0)
+        lo, hi = swipe_start_bounds(room, unit, length, jnp)
         start = lo + jax.random.uniform(k_x, (2,)) * (hi - lo)
         start = _snap(start, diff.grid_mm, lo, hi)
         return start, jnp.float32(2 * r), start + unit * length

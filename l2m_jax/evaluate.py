@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from l2m_jax.runner import Runner, Task
+from l2m_jax.task import SWIPE_DIRECTIONS, swipe_max_length, swipe_start_bounds
 
 
 def button_room(phone, width_mm: float, margin_mm: float = 1.0) -> np.ndarray:
@@ -47,10 +48,6 @@ def tap_success(runner: Runner, width_mm: float = 10.0, n: int = 200, seed: int 
             "reasons": reasons}
 
 
-SWIPE_DIRECTIONS = {"up": (0.0, 1.0), "down": (0.0, -1.0), "left": (-1.0, 0.0),
-                    "right": (1.0, 0.0)}
-
-
 def random_swipes(rng: np.random.Generator, n: int, phone, region_radius_mm: float = 8.0,
                   min_length_mm: float = 20.0, max_length_mm: float = 100.0,
                   margin_mm: float = 1.0) -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -64,14 +61,12 @@ def random_swipes(rng: np.random.Generator, n: int, phone, region_radius_mm: flo
     for i in range(n):
         name = names[i % 4]
         unit = np.array(SWIPE_DIRECTIONS[name])
-        extent = 2 * room[1] if unit[0] == 0 else 2 * room[0]
-        hi_len = min(max_length_mm, extent)
+        hi_len = float(swipe_max_length(room, unit, max_length_mm))
         if hi_len < min_length_mm:
             raise ValueError(f"a {min_length_mm:g} mm swipe {name} does not fit on the "
                              f"{phone.screen_w_mm:g} x {phone.screen_h_mm:g} mm screen")
         length = rng.uniform(min_length_mm, hi_len)
-        lo = -room + np.maximum(-unit * length, 0.0)
-        hi = room - np.maximum(unit * length, 0.0)
+        lo, hi = swipe_start_bounds(room, unit, length)
         start = lo + rng.uniform(size=2) * (hi - lo)
         out.append((name, start, start + unit * length))
     return out

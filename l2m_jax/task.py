@@ -33,6 +33,23 @@ def normalise_pos(p, xp=np):
 
 
 
+# Swipe directions in the phone frame, in the order the environment draws them.
+SWIPE_DIRECTIONS = {"up": (0.0, 1.0), "down": (0.0, -1.0), "left": (-1.0, 0.0),
+                    "right": (1.0, 0.0)}
+
+
+def swipe_max_length(room, unit, max_length_mm, xp=np):
+    """The longest swipe along the axis-aligned ``unit`` whose end regions both stay within
+    ``room`` (half extents of where a region's centre may lie, mm), capped at ``max_length_mm``."""
+    return xp.minimum(max_length_mm, 2 * xp.sum(xp.abs(unit) * room))
+
+
+def swipe_start_bounds(room, unit, length, xp=np):
+    """(lo, hi): where a swipe of ``length`` mm along ``unit`` may start with both end regions
+    within ``room``."""
+    return -room + xp.maximum(-unit * length, 0.0), room - xp.maximum(unit * length, 0.0)
+
+
 def task_events(operator, t: touch.Touch, info, tip_phone, tol, n_steps, bounds, xp=np):
     """Task events of one step from the touch reading: success, failure, wrong contact, phase.
 
