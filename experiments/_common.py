@@ -85,15 +85,22 @@ def tap_from(runner: Runner, rng, start_mm, target_mm, width_mm, start_width_mm=
 
 
 def provenance(runners_: dict) -> dict:
+    """Commit, date, and the checkpoint (path, training record) behind each runner: its tap
+    policy, or its only policy (e.g. a swipe runner)."""
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                                 text=True).stdout.strip()
     except Exception:
         commit = "unknown"
     return {"commit": commit, "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-            "checkpoints": {s: {"path": r.policies["tap"].path,
-                                "record": r.policies["tap"].meta.get("record", {})}
+            "checkpoints": {s: {"path": _main_policy(r).path,
+                                "record": _main_policy(r).meta.get("record", {})}
                             for s, r in runners_.items()}}
+
+
+def _main_policy(runner: Runner):
+    pols = runner.policies
+    return pols["tap"] if "tap" in pols else next(iter(pols.values()))
 
 
 def write(out: Path, name: str, doc: dict) -> Path:

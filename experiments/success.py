@@ -9,7 +9,6 @@ Wilson 95 % intervals.
 
 import sys
 
-import numpy as np
 
 from experiments import _common as C
 from l2m_jax import evaluate
@@ -20,9 +19,8 @@ from l2m_jax.synthesis import SynthesisError, find_checkpoint
 
 
 def _with_ci(d: dict) -> dict:
-    k = int(round(d["success_rate"] * d["n"]))
-    ci = stats.binomial_ci(k, d["n"])
-    return {**d, "successes": k, "ci95": [ci.lo, ci.hi]}
+    ci = stats.binomial_ci(d["successes"], d["n"])
+    return {**d, "ci95": [ci.lo, ci.hi]}
 
 
 def _line(name: str, d: dict) -> str:
@@ -70,15 +68,10 @@ def main(argv=None) -> int:
                                 for k, v in d["by_direction"].items() if v["n"])
                 lines.append(_line(f"swipe from {start}", d) + f" [{per}]")
                 print(lines[-1], flush=True)
-    prov = C.provenance({k: v for k, v in runners.items() if "tap" in v.policies})
-    if "swipe" in runners:
-        prov["checkpoints"]["swipe"] = {"path": runners["swipe"].policies["swipe"].path,
-                                        "record": runners["swipe"].policies["swipe"].meta.get(
-                                            "record", {})}
     path = C.write(args.out, "success", {
         "taps": taps, "swipes": swipe, "missing_styles": missing, "missing_swipe": swipe_missing,
         "runs": args.runs, "width_mm": args.width, "posture": args.posture, "seed": args.seed,
-        "summary": lines, **prov})
+        "summary": lines, **C.provenance(runners)})
     print(f"wrote {path}")
     return 0
 

@@ -22,6 +22,22 @@ def random_targets(rng: np.random.Generator, n: int, width_mm: float, phone, mar
     return np.round(pts / phone.grid_mm) * phone.grid_mm
 
 
+def _tally(rows: list[dict]) -> dict:
+    """Runs, successes, success rate and end reasons of a list of run records (``success``,
+    ``reason``)."""
+    reasons: dict = {}
+    for x in rows:
+        reasons[x["reason"]] = reasons.get(x["reason"], 0) + 1
+    k = sum(bool(x["success"]) for x in rows)
+    return {"n": len(rows), "successes": k,
+            "success_rate": k / len(rows) if rows else None, "reasons": reasons}
+
+
+def _time_s(outcome, ctrl_dt: float) -> float:
+    """Time to success (s), NaN for a failed run."""
+    return (outcome.success_step + 1) * ctrl_dt if outcome.success else np.nan
+
+
 def tap_success(runner: Runner, width_mm: float = 10.0, n: int = 200, seed: int = 0,
                 chained: bool = False) -> dict:
     """Success rate of ``n`` taps on ``width_mm`` buttons anywhere on the screen, within the
@@ -29,23 +45,18 @@ def tap_success(runner: Runner, width_mm: float = 10.0, n: int = 200, seed: int 
     (after a failure, from rest)."""
     rng = np.random.default_rng(seed)
     targets = random_targets(rng, n, width_mm, runner.scene_config.phone)
-    state = None
-    out = {"success": [], "errors": [], "movement_time_s": [], "reason": []}
+    state, rows = None, []
     for t in targets:
         traj, end, o = runner.run(Task("tap", tuple(t), width_mm), state if chained else None,
                                   rng=rng)
         state = end if (chained and o.success) else None
-        out["success"].append(o.success)
-        out["errors"].append(o.errors)
-        out["reason"].append(o.reason)
-        out["movement_time_s"].append((o.success_step + 1) * runner.config.ctrl_dt
-                                      if o.success else np.nan)
-    s = np.array(out["success"])
-    reasons = {r: int(np.sum(np.array(out["reason"]) == r)) for r in set(out["reason"])}
-    return {"n": n, "width_mm": width_mm, "chained": chained, "success_rate": float(s.mean()),
-            "errors_per_success": float(np.sum(out["errors"]) / max(s.sum(), 1)),
-            "movement_time_s_median": float(np.nanmedian(out["movement_time_s"])) if s.any() else None,
-            "reasons": reasons}
+        rows.append({"success": o.success, "errors": o.errors, "reason": o.reason,
+                     "time_s": _time_s(o, runner.config.ctrl_dt)})
+    d = _tally(rows)
+    times = [x["time_s"] for x in rows if x["success"]]
+    return {**d, "width_mm": width_mm, "chained": chained,
+            "errors_per_success": float(sum(x["errors"] for x in rows) / max(d["successes"], 1)),
+            "movement_time_s_median": float(np.median(times)) if times else None}
 
 
 def random_swipes(rng: np.random.Generator, n: int, phone, region_radius_mm: float = 8.0,
@@ -89,16 +100,11 @@ def swipe_success(runner: Runner, n: int = 200, seed: int = 0, chained: bool = F
         state = last if (chained and o.success) else None
         rows.append({"direction": name, "length_mm": float(np.hypot(*(end - start))),
                      "success": bool(o.success), "reason": o.reason, "errors": int(o.errors),
-                     "time_s": (o.success_step + 1) * cfg.ctrl_dt if o.success else np.nan})
+                     "time_s": _time_s(o, cfg.ctrl_dt)})
 
     def summary(sel):
-        s = np.array([x["success"] for x in sel])
-        reasons = {}
-        for x in sel:
-            reasons[x["reason"]] = reasons.get(x["reason"], 0) + 1
         times = [x["time_s"] for x in sel if x["success"]]
-        return {"n": len(sel), "success_rate": float(s.mean()) if len(sel) else None,
-                "time_s_median": float(np.median(times)) if times else None, "reasons": reasons}
+        return {**_tally(sel), "time_s_median": float(np.median(times)) if times else None}
 
     bands = [(20, 40), (40, 60), (60, 80), (80, 100)]
     return {**summary(rows), "chained": chained, "region_radius_mm": r,

@@ -53,8 +53,7 @@ def test_training_state_ships_beside_the_policy(name):
              and n.count("/") >= 2}
     assert len(steps) == 1, f"{path}: expected the latest checkpoint only, found {sorted(steps)}"
     meta = policy.load(PACKAGE_CHECKPOINTS / name).env_config
-    for key in ("operator",):
-        assert cfg["env"][key] == meta[key]
+    assert cfg["env"]["operator"] == meta["operator"]
     assert cfg["env"]["scene"]["posture"] == meta["scene"]["posture"]
     assert cfg["env"]["reward"]["style"] == meta["reward"]["style"]
 
