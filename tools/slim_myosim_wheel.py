@@ -42,21 +42,29 @@ CONFIGS = [(posture, hand) for posture in ("flat", "handheld") for hand in ("ful
 TEXT_SUFFIXES = {".xml", ".json", ".md", ".txt", ".yaml", ".yml", ".py"}
 
 # Run in a subprocess (fresh interpreter, slim copy first on sys.path): the compiled sizes of
-# the four scenes, as JSON on the last line of stdout.
+# the four scenes (`scene_sizes`), as JSON on the last line of stdout.
 PROBE = r"""
 import json, sys
+sys.path.insert(0, sys.argv[2])
 import myo_sim
-from l2m_jax import scene
+from slim_myosim_wheel import scene_sizes
 assert myo_sim.__file__.startswith(sys.argv[1]), myo_sim.__file__
-out = {}
-for posture, hand in %r:
-    cfg = scene.SceneConfig(posture=posture, hand=hand)
-    m, mx = scene.cpu_model(cfg), scene.mjx_model(cfg)
-    out[posture + "/" + hand] = dict(nq=m.nq, nu=m.nu, nmesh=m.nmesh, nmeshvert=m.nmeshvert,
-                                     ntex=m.ntex, ntexdata=m.ntexdata, mjx_nq=mx.nq, mjx_nu=mx.nu)
 print(myo_sim.__file__)
-print(json.dumps(out))
-""" % (CONFIGS,)
+print(json.dumps(scene_sizes()))
+"""
+
+
+def scene_sizes() -> dict:
+    """Compiled sizes (CPU and MJX models) of the four scenes, with whichever myo_sim imports."""
+    from l2m_jax import scene
+    out = {}
+    for posture, hand in CONFIGS:
+        cfg = scene.SceneConfig(posture=posture, hand=hand)
+        m, mx = scene.cpu_model(cfg), scene.mjx_model(cfg)
+        out[f"{posture}/{hand}"] = dict(nq=m.nq, nu=m.nu, nmesh=m.nmesh, nmeshvert=m.nmeshvert,
+                                        ntex=m.ntex, ntexdata=m.ntexdata, mjx_nq=mx.nq,
+                                        mjx_nu=mx.nu)
+    return out
 
 
 def spec_asset_files(spec) -> set[Path]:
@@ -101,15 +109,9 @@ def needed_files(pkg_dir: Path) -> tuple[set[str], dict]:
 
     sys.addaudithook(hook)  # sees Python-level opens only, not MuJoCo's C-level reads
     assets: set[Path] = set()
-    sizes = {}
     for posture, hand in CONFIGS:
-        cfg = scene.SceneConfig(posture=posture, hand=hand)
-        spec = scene.build_spec(cfg)
-        assets |= spec_asset_files(spec)
-        m, mx = scene.cpu_model(cfg), scene.mjx_model(cfg)
-        sizes[f"{posture}/{hand}"] = dict(nq=m.nq, nu=m.nu, nmesh=m.nmesh, nmeshvert=m.nmeshvert,
-                                          ntex=m.ntex, ntexdata=m.ntexdata, mjx_nq=mx.nq,
-                                          mjx_nu=mx.nu)
+        assets |= spec_asset_files(scene.build_spec(scene.SceneConfig(posture=posture, hand=hand)))
+    sizes = scene_sizes()       # compiling the models opens the component XMLs as well
     missing = [p for p in assets if not p.is_file()]
     if missing:
         raise SystemExit(f"scene references files that do not exist: {missing}")
@@ -188,8 +190,8 @@ def verify(wheel: Path, reference: dict) -> bool:
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-index", "--no-deps",
                     "--target", str(CHECK_DIR), str(wheel)], check=True)
     env = dict(os.environ, PYTHONPATH=f"{CHECK_DIR}{os.pathsep}{REPO}")
-    run = subprocess.run([sys.executable, "-c", PROBE, str(CHECK_DIR)], env=env, cwd="/",
-                         capture_output=True, text=True)
+    run = subprocess.run([sys.executable, "-c", PROBE, str(CHECK_DIR), str(REPO / "tools")],
+                         env=env, cwd="/", capture_output=True, text=True)
     if run.returncode != 0:
         print(run.stdout, run.stderr, sep="\n")
         return False
