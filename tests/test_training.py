@@ -134,6 +134,26 @@ def test_ppo_raises_the_return_of_an_easy_task(easy, tmp_path):
     assert (tmp_path / "run" / "metrics.csv").exists()
 
 
+def test_one_compiled_iteration_fresh_resumed_and_fine_tuned(tmp_path):
+    """A fresh state, a restored one (committed arrays, a Python float in the normaliser) and an
+    ``--init`` one all run the iteration's single compiled program: on the GPU each extra
+    compile of the iteration cost ~50 s of a resumed leg before this was fixed."""
+    from l2m_jax import env as env_lib
+    e, p = easy_configs(["ppo.checkpoint_every_s=0"])
+    env = env_lib.TouchEnv(e)
+    p.total_steps = 3 * ppo.steps_per_iteration(p)
+    run = tmp_path / "run"
+    fresh = ppo.train(env, p, run)
+    assert fresh["iterations"] == 3 and fresh["trainer"].train_fn._cache_size() == 1
+    p.total_steps = 6 * ppo.steps_per_iteration(p)
+    resumed = ppo.train(env, p, run, resume=True)
+    assert resumed["iterations"] == 6 and resumed["trainer"].train_fn._cache_size() == 1
+    ts = resumed["train_state"]
+    tuned = ppo.train(env, p, tmp_path / "tuned", level=1,
+                      init_params=(ts.normalizer, ts.params.policy, ts.params.value))
+    assert tuned["trainer"].train_fn._cache_size() == 1
+
+
 def _cli(run_dir, extra):
     args = [sys.executable, "-m", "experiments.train_tap", "--run-dir", str(run_dir),
             "--total-steps", "200000"]

@@ -133,6 +133,8 @@ class Trainer:
         self.n_devices = n
         self.mesh = parallel.data_mesh(n)
         self.replicated = parallel.replicated(self.mesh)
+        # where the training state lives: replicated over the mesh, or committed to the one device
+        self.state_placement = self.replicated or jax.local_devices()[0]
         self.env_ids = parallel.split_batch(jnp.arange(cfg.num_envs), self.mesh)
         self.unrolls_per_iter = cfg.batch_size * cfg.num_minibatches // cfg.num_envs
         self.steps_per_iter = steps_per_iteration(cfg)
@@ -167,12 +169,18 @@ class Trainer:
         return self.place(ts)
 
     def place(self, ts: TrainState) -> TrainState:
-        """Put a training state where this trainer keeps it (replicated over its devices)."""
-        return ts if self.replicated is None else jax.device_put(ts, self.replicated)
+        """Put a training state where this trainer keeps it (replicated over its devices, or
+        committed to its one device). A fresh state, an ``--init`` one and one restored from a
+        checkpoint (committed arrays, a Python float in the normaliser) then all call the same
+        compiled iteration as the iteration's own outputs do: each difference in commitment
+        or leaf type is another XLA compile of the whole iteration (~50 s on the GPU)."""
+        return jax.device_put(ts, self.state_placement)
 
     def reset_envs(self, key, level: int):
         state = self.reset_fn(parallel.split_batch(jax.random.split(key, self.cfg.num_envs),
                                                    self.mesh))
+        if self.mesh is None:        # committed like the iteration's outputs (see place)
+            state = jax.device_put(state, self.state_placement)
         return set_level(state, level)
 
     # --------------------------------------------------------------- rollouts
@@ -349,12 +357,11 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
         normalizer, policy, value = init_params
         ts = ts.replace(normalizer=normalizer,
                         params=ts.params.replace(policy=policy, value=value))
-    ts = trainer.place(ts)
     if level is not None:
         if not 0 <= level < len(env.levels):
             raise ValueError(f"level {level} outside the curriculum's 0..{len(env.levels) - 1}")
         cur.level, cur.history = int(level), []
-    ts = ts.replace(iteration=jnp.asarray(iterations, jnp.int32))
+    ts = trainer.place(ts.replace(iteration=jnp.asarray(iterations, jnp.int32)))
 
     key_env = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), 1_000_003 + iterations)
     env_state = trainer.reset_envs(key_env, cur.level)
