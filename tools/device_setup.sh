@@ -9,5 +9,5 @@ fi
 export PYTHONPATH=/tmp/site:$PWD
 export PYTHONUNBUFFERED=1
 export L2M_JAX_CACHE=/tmp/jax_cache
-export XLA_PYTHON_CLIENT_MEM_FRACTION=0.9
+export XLA_PYTHON_CLIENT_MEM_FRACTION=${XLA_PYTHON_CLIENT_MEM_FRACTION:-0.9}   # lower it to share the card between legs
 export L2M_XLA_CPU_FLAG=0

@@ -24,5 +24,4 @@ python3 -m $module --run-dir /tmp/runs/$name --max-minutes "$minutes" $resume "$
   | grep -v "^Failed to import" | tee "$OUT/$name.log"
 rc=${PIPESTATUS[0]}
 tar -czf "$OUT/$name.tar.gz" --exclude tensorboard -C /tmp/runs "$name"
-cp "/tmp/runs/$name/metrics.csv" "$OUT/$name.metrics.csv" 2>/dev/null
 exit $rc
