@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from l2m_jax import touch
 from l2m_jax.runner import Runner, Task
 from l2m_jax.task import SWIPE_DIRECTIONS, swipe_max_length, swipe_start_bounds
 
@@ -33,6 +34,13 @@ def _tally(rows: list[dict]) -> dict:
             "success_rate": k / len(rows) if rows else None, "reasons": reasons}
 
 
+def _start_mm(runner: Runner, state) -> list[float] | None:
+    """Where a chained movement starts (fingertip, phone frame mm); None from rest."""
+    if state is None:
+        return None
+    return [float(v) for v in touch.to_phone(state.tip_pos, runner.screen)[:2] * 1000.0]
+
+
 def _time_s(outcome, ctrl_dt: float) -> float:
     """Time to success (s), NaN for a failed run."""
     return (outcome.success_step + 1) * ctrl_dt if outcome.success else np.nan
@@ -42,21 +50,25 @@ def tap_success(runner: Runner, width_mm: float = 10.0, n: int = 200, seed: int 
                 chained: bool = False) -> dict:
     """Success rate of ``n`` taps on ``width_mm`` buttons anywhere on the screen, within the
     episode limit, with motor noise. ``chained``: each tap starts where the previous ended
-    (after a failure, from rest)."""
+    (after a failure, from rest). ``runs`` records each tap: target, where it started
+    (``from_mm``, None from rest), outcome."""
     rng = np.random.default_rng(seed)
     targets = random_targets(rng, n, width_mm, runner.scene_config.phone)
     state, rows = None, []
     for t in targets:
+        from_mm = _start_mm(runner, state)
         traj, end, o = runner.run(Task("tap", tuple(t), width_mm), state if chained else None,
                                   rng=rng)
         state = end if (chained and o.success) else None
-        rows.append({"success": o.success, "errors": o.errors, "reason": o.reason,
+        rows.append({"target_mm": [float(v) for v in t], "from_mm": from_mm,
+                     "success": bool(o.success), "errors": int(o.errors), "reason": o.reason,
                      "time_s": _time_s(o, runner.config.ctrl_dt)})
     d = _tally(rows)
     times = [x["time_s"] for x in rows if x["success"]]
     return {**d, "width_mm": width_mm, "chained": chained,
             "errors_per_success": float(sum(x["errors"] for x in rows) / max(d["successes"], 1)),
-            "movement_time_s_median": float(np.median(times)) if times else None}
+            "movement_time_s_median": float(np.median(times)) if times else None,
+            "runs": rows}
 
 
 def random_swipes(rng: np.random.Generator, n: int, phone, region_radius_mm: float = 8.0,
@@ -95,10 +107,13 @@ def swipe_success(runner: Runner, n: int = 200, seed: int = 0, chained: bool = F
                            cfg.swipe.max_length_mm)
     state, rows = None, []
     for name, start, end in swipes:
+        from_mm = _start_mm(runner, state)
         traj, last, o = runner.run(Task("swipe", tuple(start), 2 * r, end_mm=tuple(end)),
                                    state if chained else None, rng=rng)
         state = last if (chained and o.success) else None
-        rows.append({"direction": name, "length_mm": float(np.hypot(*(end - start))),
+        rows.append({"direction": name, "start_mm": [float(v) for v in start],
+                     "end_mm": [float(v) for v in end], "from_mm": from_mm,
+                     "length_mm": float(np.hypot(*(end - start))),
                      "success": bool(o.success), "reason": o.reason, "errors": int(o.errors),
                      "time_s": _time_s(o, cfg.ctrl_dt)})
 

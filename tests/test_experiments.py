@@ -56,6 +56,12 @@ def test_success_reports_taps_and_swipes_with_intervals(ckpts, tmp_path):
     assert all(v["n"] == 1 for v in rest["by_direction"].values())
     assert sum(v["n"] for v in rest["by_length_mm"].values()) == 4
     assert doc["swipes"]["chained"]["chained"] and doc["missing_swipe"] is None
+    # every run is on record: target, and where a chained one started (after a success only)
+    taps = doc["taps"]["normal"]
+    assert all(len(r["target_mm"]) == 2 and r["from_mm"] is None for r in taps["rest"]["runs"])
+    for runs in (taps["chained"]["runs"], doc["swipes"]["chained"]["runs"]):
+        assert len(runs) == 4 and runs[0]["from_mm"] is None
+        assert all((b["from_mm"] is not None) == a["success"] for a, b in zip(runs, runs[1:]))
 
 
 def test_aitw_demo_runs(ckpts, tmp_path):
@@ -102,3 +108,20 @@ def test_screen_map_grid_covers_the_screen_and_chains(ckpts, tmp_path):
     cells = doc["styles"]["normal"]["cells"]
     assert doc["start"] == "chained" and len(cells) == 2
     assert all(c["n"] + c["start_failures"] == 1 for c in cells)
+
+
+def test_reach_finds_screen_points_and_refuses_points_out_of_reach(ckpts, tmp_path):
+    from experiments import reach
+    from l2m_jax import policy as policy_lib
+    from l2m_jax.runner import Runner
+    kin = reach.Kinematics(Runner({"tap": policy_lib.load(ckpts / "tap_normal.npz")}))
+    assert len(kin.joints) > 10 and kin.eqs        # the arm's joints, the shoulder's couplings
+    centre = kin.solve((0.0, 0.0), starts=2)
+    assert centre["reachable"] and centre["tip_error_mm"] < reach.TOL_MM
+    assert centre["constraint_violation_rad"] < reach.TOL_EQ_RAD
+    far = kin.solve((0.0, 600.0), starts=2)           # 60 cm beyond the top of the screen
+    assert not far["reachable"] and far["tip_error_mm"] > 100.0
+    rc = reach.main(["--grid", "1", "2", "--starts", "1", "--checkpoints", str(ckpts),
+                     "--out", str(tmp_path)])
+    doc = json.loads((tmp_path / "reach.json").read_text())
+    assert rc == 0 and doc["points"] == 2 and len(doc["cells"]) == 2 and "commit" in doc
