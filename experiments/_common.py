@@ -27,7 +27,8 @@ def parser(name: str, doc: str, styles=STYLES, runs=200) -> argparse.ArgumentPar
     p = argparse.ArgumentParser(prog=f"python -m experiments.{name}", description=doc)
     p.add_argument("--styles", nargs="+", default=list(styles), choices=STYLES,
                    help="tap styles to evaluate (missing checkpoints are reported and skipped)")
-    p.add_argument("--runs", type=int, default=runs, help=f"repetitions per condition ({runs})")
+    if runs is not None:    # None: the experiment repeats nothing (experiments.reach)
+        p.add_argument("--runs", type=int, default=runs, help=f"repetitions per condition ({runs})")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--posture", choices=("flat", "handheld"), default="flat")
     p.add_argument("--checkpoints", type=Path, default=PACKAGE_CHECKPOINTS)

@@ -70,7 +70,7 @@ class Kinematics:
 
 
 def main(argv=None) -> int:
-    p = C.parser("reach", __doc__.split("\n\n")[0], styles=("normal",), runs=1)
+    p = C.parser("reach", __doc__.split("\n\n")[0], styles=("normal",), runs=None)
     p.add_argument("--grid", type=int, nargs=2, default=[4, 8], metavar=("COLS", "ROWS"))
     p.add_argument("--width", type=float, default=10.0,
                    help="button diameter, mm (10): the grid is that of experiments.screen_map")
