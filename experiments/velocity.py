@@ -1,6 +1,8 @@
 """Movement dynamics: fingertip speed profiles of taps on a 10 mm button (mean and 2.5-97.5 %
 band over runs, time-normalised from lift-off to contact), tap phases (lift-off, pointing,
-touch-down) and the similarity to the minimum-jerk profile of the same amplitude and duration.
+touch-down), the similarity to the minimum-jerk profile of the same amplitude and duration, and
+the path's geometry: its length against the on-screen distance, how high the fingertip rises
+above the screen, and its speed when it strikes the screen.
 
     python -m experiments.velocity [--styles accurate normal fast] [--runs 200]
 """
@@ -21,7 +23,7 @@ def main(argv=None) -> int:
     out, bands = {}, {}
     for style, runner in runners.items():
         rng = np.random.default_rng([args.seed, C.STYLES.index(style)])
-        profiles, sims, phases = [], [], []
+        profiles, sims, phases, paths = [], [], [], []
         dt = runner.config.ctrl_dt
         for _ in range(args.runs):
             res = C.tap_from(runner, rng, START_MM, TARGET_MM, 10.0)
@@ -37,6 +39,8 @@ def main(argv=None) -> int:
             h = touch.to_phone(seg, runner.screen)[:, 2]
             ph = V.phases(sp, h, dt)
             phases.append(ph)
+            paths.append((1000 * np.sum(np.linalg.norm(np.diff(seg, axis=0), axis=1)),
+                          1000 * np.max(h), sp[-1]))
         if not profiles:
             out[style] = {"n": 0}
             continue
@@ -50,6 +54,10 @@ def main(argv=None) -> int:
             "peak_speed_mps_median": float(np.median([np.max(p) for p in profiles])),
             "phases_s_median": {k: float(np.nanmedian([x.durations[k] for x in phases]))
                                 for k in ("lift_off", "pointing", "touch_down")},
+            "screen_distance_mm": float(np.hypot(*np.subtract(TARGET_MM, START_MM))),
+            "path_length_mm_median": float(np.median([x[0] for x in paths])),
+            "max_height_mm_median": float(np.median([x[1] for x in paths])),
+            "touchdown_speed_mps_median": float(np.median([x[2] for x in paths])),
         }
     plt = C.plt()
     fig, ax = plt.subplots(figsize=(5, 3.5))
@@ -65,6 +73,14 @@ def main(argv=None) -> int:
     fig.savefig(args.out / "velocity.png", dpi=120)
     path = C.write(args.out, "velocity", {"styles": out, "missing_styles": missing,
                                           "runs": args.runs, **C.provenance(runners)})
+    for style, d in out.items():
+        if d["n"]:
+            print(f"{style}: {d['n']} taps, min-jerk corr {d['min_jerk_corr_median']:.2f}, peak "
+                  f"{d['peak_speed_mps_median']:.2f} m/s at {d['peak_time_fraction_median']:.2f} "
+                  f"of the movement; path {d['path_length_mm_median']:.0f} mm for "
+                  f"{d['screen_distance_mm']:.0f} mm on the screen, up to "
+                  f"{d['max_height_mm_median']:.0f} mm above it, touch-down at "
+                  f"{d['touchdown_speed_mps_median']:.2f} m/s (medians)")
     print(f"wrote {path} and velocity.png")
     return 0
 
