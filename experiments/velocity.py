@@ -39,8 +39,7 @@ def main(argv=None) -> int:
             h = touch.to_phone(seg, runner.screen)[:, 2]
             ph = V.phases(sp, h, dt)
             phases.append(ph)
-            paths.append((1000 * np.sum(np.linalg.norm(np.diff(seg, axis=0), axis=1)),
-                          1000 * np.max(h), sp[-1]))
+            paths.append((1000 * V.path_length(seg), 1000 * np.max(h), sp[-1]))
         if not profiles:
             out[style] = {"n": 0}
             continue

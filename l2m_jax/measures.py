@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from l2m_jax import effort, touch
+from l2m_jax.analysis.velocity import path_length
 
 
 def in_box(point_mm, box_mm) -> bool:
@@ -68,10 +69,8 @@ def event_measures(traj, outcome, task, screen, dt, fmax, select, started_in_con
                                         "contact_error_mm")})
         row["hit"] = False
     if n >= 2:
-        seg = np.linalg.norm(np.diff(traj.tip, axis=0), axis=1)
-        speed = seg / dt
-        row["path_length_mm"] = float(seg.sum() * 1000)
-        row["peak_speed_mps"] = float(speed.max())
+        row["path_length_mm"] = path_length(traj.tip) * 1000
+        row["peak_speed_mps"] = float(np.linalg.norm(np.diff(traj.tip, axis=0), axis=1).max() / dt)
     else:
         row["path_length_mm"], row["peak_speed_mps"] = 0.0, 0.0
     ce = effort.consumed_endurance(traj.force, fmax, dt, select=select)

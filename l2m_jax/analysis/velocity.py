@@ -40,6 +40,12 @@ def speed(positions, dt: float) -> np.ndarray:
     return np.linalg.norm(v, axis=1)
 
 
+def path_length(positions) -> float:
+    """Length of a (T, k) polyline (sum of its segment lengths; trajectory units); 0 for T < 2."""
+    p = np.asarray(positions, np.float64)
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) >= 2 else 0.0
+
+
 def time_normalise(profile, n: int = 101) -> np.ndarray:
     """Resample a (T,) or (T, k) profile onto ``n`` points of normalised time 0..1 (linear).
 
