@@ -26,17 +26,21 @@ def data_mesh(n: int | None = None):
                          axis_types=(jax.sharding.AxisType.Auto,))
 
 
+# Without a mesh, arrays are committed to the one device all the same: jit keys its compiled
+# programs on commitment, so a state placed here and the outputs of a jitted step on it share
+# one program (a restored, committed state beside uncommitted ones compiled it twice).
+
 def batch_sharding(mesh):
-    return None if mesh is None else NamedSharding(mesh, P(AXIS))
+    return jax.local_devices()[0] if mesh is None else NamedSharding(mesh, P(AXIS))
 
 
 def replicated(mesh):
-    return None if mesh is None else NamedSharding(mesh, P())
+    return jax.local_devices()[0] if mesh is None else NamedSharding(mesh, P())
 
 
 def split_batch(x, mesh):
     """Put a batch (leading axis = worlds) onto the mesh, split along its leading axis."""
-    return x if mesh is None else jax.device_put(x, batch_sharding(mesh))
+    return jax.device_put(x, batch_sharding(mesh))
 
 
 def per_device(f, mesh, in_specs, out_specs):

@@ -133,8 +133,6 @@ class Trainer:
         self.n_devices = n
         self.mesh = parallel.data_mesh(n)
         self.replicated = parallel.replicated(self.mesh)
-        # where the training state lives: replicated over the mesh, or committed to the one device
-        self.state_placement = self.replicated or jax.local_devices()[0]
         self.env_ids = parallel.split_batch(jnp.arange(cfg.num_envs), self.mesh)
         self.unrolls_per_iter = cfg.batch_size * cfg.num_minibatches // cfg.num_envs
         self.steps_per_iter = steps_per_iteration(cfg)
@@ -174,13 +172,11 @@ class Trainer:
         checkpoint (committed arrays, a Python float in the normaliser) then all call the same
         compiled iteration as the iteration's own outputs do: each difference in commitment
         or leaf type is another XLA compile of the whole iteration (~50 s on the GPU)."""
-        return jax.device_put(ts, self.state_placement)
+        return jax.device_put(ts, self.replicated)
 
     def reset_envs(self, key, level: int):
         state = self.reset_fn(parallel.split_batch(jax.random.split(key, self.cfg.num_envs),
                                                    self.mesh))
-        if self.mesh is None:        # committed like the iteration's outputs (see place)
-            state = jax.device_put(state, self.state_placement)
         return set_level(state, level)
 
     # --------------------------------------------------------------- rollouts
