@@ -1,11 +1,15 @@
-"""Whether the arm can put its fingertip on each point of a screen grid at all: inverse
-kinematics over the arm's joints (within their ranges and the shoulder's coupling
-constraints), ignoring the muscles. A point the skeleton cannot reach is a limit of the
-scene, not of the policy; a point it reaches that the policy misses (experiments.screen_map)
-is a limit of training. In our scene only the fingertip collides (with the screen and the
-table; docs/scene.md), so the joint ranges and couplings are the only constraints.
+"""Whether the arm can put its fingertip on each point of a screen grid at all, and whether
+its muscles can hold it there. Reach: inverse kinematics over the arm's joints (within their
+ranges and the shoulder's coupling constraints), ignoring the muscles. Hold: a static
+optimisation over posture and the driven muscles' activations (within what the control map
+reaches) for the fingertip just above the point with the arm at rest there (joint
+accelerations ~0 against gravity, passive forces and the couplings), the rest pose's problem
+(l2m_jax.rest) at each point. A point the skeleton cannot reach, or the muscles cannot hold,
+is a limit of the scene; a point both can that the policy misses (experiments.screen_map) is
+a limit of training. In our scene only the fingertip collides (with the screen and the table;
+docs/scene.md), so the joint ranges and couplings are the only kinematic constraints.
 
-    python -m experiments.reach [--grid 4 8] [--width 10] [--posture flat|handheld]
+    python -m experiments.reach [--grid 4 8] [--width 10] [--posture flat|handheld] [--no-hold]
 """
 
 import mujoco
@@ -14,10 +18,13 @@ from scipy.optimize import least_squares
 
 from experiments import _common as C
 from experiments.screen_map import button_grid
+from l2m_jax import rest
 from l2m_jax import task as task_lib
 
 TOL_MM = 0.5          # fingertip within this of the goal
 TOL_EQ_RAD = 1e-3     # coupling constraints (mjEQ_JOINT) held to this
+HOLD_ABOVE_MM = 3.0   # held posture: fingertip this far above the screen (no contact force)
+TOL_HOLD_QACC = 1.0   # held: every joint acceleration below this (rad/s^2; 0.2 at rest)
 
 
 class Kinematics:
@@ -33,7 +40,9 @@ class Kinematics:
         self.lo = np.array([m.jnt_range[j][0] if m.jnt_limited[j] else -big for j in self.joints])
         self.hi = np.array([m.jnt_range[j][1] if m.jnt_limited[j] else big for j in self.joints])
         self.eqs = [i for i in range(m.neq) if int(m.eq_type[i]) == int(mujoco.mjtEq.mjEQ_JOINT)]
-        self.q_rest = runner.rest_state().qpos
+        rest_state = runner.rest_state()
+        self.q_rest, self.act_rest = rest_state.qpos, np.asarray(rest_state.act, float)
+        self.arm = rest.arm_dofs(m)
 
     def _residual(self, x, goal):
         m, d = self.m, self.d
@@ -49,11 +58,14 @@ class Kinematics:
             eq.append(d.qpos[m.jnt_qposadr[j1]] - np.polyval(c[::-1], q2))
         return np.concatenate([tip_mm, 1000.0 * np.asarray(eq)])
 
-    def solve(self, target_mm, starts: int = 4, seed: int = 0) -> dict:
-        """Closest the fingertip (touching the screen) gets to ``target_mm`` (phone frame)."""
+    def _goal(self, target_mm, above_mm: float = 0.0):
         r = self.runner
         goal = task_lib.phone_mm_to_world(np.asarray(target_mm, float), r.screen)
-        goal = goal + r.screen.rot[:, 2] * r.config.scene.fingertip_radius
+        return goal + r.screen.rot[:, 2] * (r.config.scene.fingertip_radius + above_mm / 1000.0)
+
+    def solve(self, target_mm, starts: int = 4, seed: int = 0) -> dict:
+        """Closest the fingertip (touching the screen) gets to ``target_mm`` (phone frame)."""
+        goal = self._goal(target_mm)
         rng = np.random.default_rng(seed)
         best = None
         for k in range(starts):
@@ -68,6 +80,56 @@ class Kinematics:
         return {"tip_error_mm": err, "constraint_violation_rad": eq,
                 "reachable": bool(err <= TOL_MM and eq <= TOL_EQ_RAD)}
 
+    def qacc(self, q, act) -> np.ndarray:
+        """Accelerations of the arm's joints at rest (qvel = 0) in posture ``q`` with
+        activations ``act`` (hand joints left out, as in l2m_jax.rest)."""
+        m, d = self.m, self.d
+        d.qpos[:] = self.q_rest
+        d.qpos[self.qadr] = q
+        d.qvel[:] = 0.0
+        d.act[:] = act
+        d.ctrl[:] = act
+        mujoco.mj_forward(m, d)
+        return d.qacc[self.arm].copy()
+
+    def hold(self, target_mm, max_nfev: int = 1000, rounds: int = 3) -> dict:
+        """Posture and activations that hold the fingertip still ``HOLD_ABOVE_MM`` above
+        ``target_mm``: least squares over the joints and the driven muscles' activations of
+        (fingertip error, coupling error, joint accelerations / 10, 0.02 x activations), from
+        the inverse-kinematics posture and the rest activations. Not held means the search
+        found no such posture in ``rounds`` x ``max_nfev`` evaluations, not that none exists."""
+        goal = self._goal(target_mm, HOLD_ABOVE_MM)
+        free = self.runner.index.free_actuators
+        nq = len(self.qadr)
+        ik = least_squares(self._residual, np.clip(self.q_rest[self.qadr], self.lo, self.hi),
+                           args=(goal,), bounds=(self.lo, self.hi), diff_step=1e-3, max_nfev=400)
+
+        def activations(a):
+            act = self.act_rest.copy()
+            act[free] = a
+            return act
+
+        def residual(x):
+            q, a = x[:nq], x[nq:]
+            return np.concatenate([self._residual(q, goal),
+                                   self.qacc(q, activations(a)) / 10.0, 0.02 * a])
+
+        lo_a, hi_a = rest.ACT_BOUNDS
+        lb = np.concatenate([self.lo, np.full(len(free), lo_a)])
+        ub = np.concatenate([self.hi, np.full(len(free), hi_a)])
+        x = np.clip(np.concatenate([ik.x, self.act_rest[free]]), lb, ub)
+        for _ in range(rounds):        # a point not held yet continues from where it stopped
+            x = least_squares(residual, x, bounds=(lb, ub), diff_step=1e-3,
+                              max_nfev=max_nfev).x
+            q, a = x[:nq], x[nq:]
+            tip = float(np.linalg.norm(self._residual(q, goal)[:3]))
+            qacc = float(np.abs(self.qacc(q, activations(a))).max())
+            if tip <= TOL_MM and qacc <= TOL_HOLD_QACC:
+                break
+        return {"hold_tip_error_mm": tip, "hold_max_qacc": qacc,
+                "hold_mean_activation": float(a.mean()), "hold_max_activation": float(a.max()),
+                "holdable": bool(tip <= TOL_MM and qacc <= TOL_HOLD_QACC)}
+
 
 def main(argv=None) -> int:
     p = C.parser("reach", __doc__.split("\n\n")[0], styles=("normal",), runs=None)
@@ -75,6 +137,8 @@ def main(argv=None) -> int:
     p.add_argument("--width", type=float, default=10.0,
                    help="button diameter, mm (10): the grid is that of experiments.screen_map")
     p.add_argument("--starts", type=int, default=4, help="IK starts per point (4)")
+    p.add_argument("--no-hold", action="store_true",
+                   help="reach only: skip the static hold check (~5 s a point)")
     args = p.parse_args(argv)
     runners, missing = C.runners(args)
     if not runners:
@@ -83,21 +147,36 @@ def main(argv=None) -> int:
     kin = Kinematics(runner)
     phone = runner.scene_config.phone
     xs, ys = button_grid(phone, *args.grid, args.width)
+    rest_qacc = float(np.abs(kin.qacc(kin.q_rest[kin.qadr], kin.act_rest)).max())
     cells = []
-    for y in ys:
+    for i, y in enumerate(ys):
         for x in xs:
-            cells.append({"x_mm": float(x), "y_mm": float(y),
-                          **kin.solve((x, y), args.starts, args.seed)})
+            cell = {"x_mm": float(x), "y_mm": float(y),
+                    **kin.solve((x, y), args.starts, args.seed)}
+            if not args.no_hold:
+                cell.update(kin.hold((x, y)))
+            cells.append(cell)
+        print(f"  row {i + 1} of {len(ys)} (y = {y:.1f} mm) done", flush=True)
     n_ok = sum(c["reachable"] for c in cells)
+    n_hold = None if args.no_hold else sum(c["holdable"] for c in cells)
     path = C.write(args.out, "reach", {
-        "cells": cells, "reachable": n_ok, "points": len(cells), "grid": list(args.grid),
-        "width_mm": args.width, "posture": args.posture, "joints": len(kin.joints),
-        "coupling_constraints": len(kin.eqs), "tolerance_mm": TOL_MM,
+        "cells": cells, "reachable": n_ok, "holdable": n_hold, "points": len(cells),
+        "grid": list(args.grid), "width_mm": args.width, "posture": args.posture,
+        "joints": len(kin.joints), "coupling_constraints": len(kin.eqs), "tolerance_mm": TOL_MM,
+        "hold_above_mm": HOLD_ABOVE_MM, "hold_tolerance_qacc": TOL_HOLD_QACC,
+        "rest_max_qacc": rest_qacc,
         **C.provenance(runners)})
     worst = max(cells, key=lambda c: c["tip_error_mm"])
     print(f"reach ({args.posture}, {len(kin.joints)} joints, {len(kin.eqs)} couplings): "
           f"{n_ok} of {len(cells)} screen points reachable; largest fingertip error "
           f"{worst['tip_error_mm']:.2f} mm at ({worst['x_mm']:.1f}, {worst['y_mm']:.1f}) mm")
+    if n_hold is not None:
+        hard = max(cells, key=lambda c: c["hold_max_qacc"])
+        print(f"hold: {n_hold} of {len(cells)} points held still {HOLD_ABOVE_MM:.0f} mm above "
+              f"the screen (joint accelerations <= {TOL_HOLD_QACC} rad/s^2; the rest pose's "
+              f"{rest_qacc:.2f}); hardest ({hard['x_mm']:.1f}, {hard['y_mm']:.1f}) mm: "
+              f"{hard['hold_max_qacc']:.2f} rad/s^2, activations mean "
+              f"{hard['hold_mean_activation']:.2f}, max {hard['hold_max_activation']:.2f}")
     print(f"wrote {path}")
     return 0
 

@@ -23,18 +23,24 @@ from l2m_jax import control, scene
 ACT_BOUNDS = (0.001, 0.92)      # the control map reaches (0.0006, 0.924)
 
 
-@functools.lru_cache(maxsize=8)
-def _hold(cfg: scene.SceneConfig) -> np.ndarray:
-    model = scene.mjx_model(cfg)
-    idx = scene.scene_index(model)
-    d = mujoco.MjData(model)
+def arm_dofs(model) -> np.ndarray:
+    """Degrees of freedom of the arm: all but the hand's (which rest against their limits in
+    the full model; the hand-locked model has none)."""
     hand = set()
     for n in scene.HAND_JOINTS:
         for cand in (n, n + "_r"):
             j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, cand)
             if j >= 0:
                 hand.add(int(model.jnt_dofadr[j]))
-    arm = np.array([i for i in range(model.nv) if i not in hand])
+    return np.array([i for i in range(model.nv) if i not in hand])
+
+
+@functools.lru_cache(maxsize=8)
+def _hold(cfg: scene.SceneConfig) -> np.ndarray:
+    model = scene.mjx_model(cfg)
+    idx = scene.scene_index(model)
+    d = mujoco.MjData(model)
+    arm = arm_dofs(model)
     act0 = control.control_map(control.initial_u(idx.masked, idx.mask_u))
     free = idx.free_actuators
 

@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from policies import write_policy
@@ -121,7 +122,16 @@ def test_reach_finds_screen_points_and_refuses_points_out_of_reach(ckpts, tmp_pa
     assert centre["constraint_violation_rad"] < reach.TOL_EQ_RAD
     far = kin.solve((0.0, 600.0), starts=2)           # 60 cm beyond the top of the screen
     assert not far["reachable"] and far["tip_error_mm"] > 100.0
-    rc = reach.main(["--grid", "1", "2", "--starts", "1", "--checkpoints", str(ckpts),
-                     "--out", str(tmp_path)])
+    # holding: the rest activations do not hold the arm over the screen centre, the optimised
+    # ones do, within the control map's range and at the point
+    held = kin.hold((0.0, 0.0))
+    assert held["holdable"] and held["hold_max_qacc"] <= reach.TOL_HOLD_QACC
+    assert held["hold_tip_error_mm"] < reach.TOL_MM
+    assert 0.0 < held["hold_mean_activation"] <= held["hold_max_activation"] <= 0.92
+    weak = kin.qacc(kin.q_rest[kin.qadr], 0.0 * kin.act_rest)   # no muscle at all: it falls
+    assert np.abs(weak).max() > 10 * reach.TOL_HOLD_QACC
+    rc = reach.main(["--grid", "1", "2", "--starts", "1", "--no-hold",
+                     "--checkpoints", str(ckpts), "--out", str(tmp_path)])
     doc = json.loads((tmp_path / "reach.json").read_text())
     assert rc == 0 and doc["points"] == 2 and len(doc["cells"]) == 2 and "commit" in doc
+    assert doc["holdable"] is None and "holdable" not in doc["cells"][0]
