@@ -1,6 +1,7 @@
 """Movement dynamics: fingertip speed profiles of taps on a 10 mm button (mean and 2.5-97.5 %
 band over runs, time-normalised from lift-off to contact), tap phases (lift-off, pointing,
-touch-down), the similarity to the minimum-jerk profile of the same amplitude and duration, and
+touch-down), the similarity to the minimum-jerk profile of the same amplitude and duration (of
+the 3-D speed, and of the speed along the screen's plane, which leaves out the rise and fall), and
 the path's geometry: its length against the on-screen distance, how high the fingertip rises
 above the screen, and its speed when it strikes the screen.
 
@@ -23,7 +24,7 @@ def main(argv=None) -> int:
     out, bands = {}, {}
     for style, runner in runners.items():
         rng = np.random.default_rng([args.seed, C.STYLES.index(style)])
-        profiles, sims, phases, paths = [], [], [], []
+        profiles, sims, planar, phases, paths = [], [], [], [], []
         dt = runner.config.ctrl_dt
         for _ in range(args.runs):
             res = C.tap_from(runner, rng, START_MM, TARGET_MM, 10.0)
@@ -36,7 +37,9 @@ def main(argv=None) -> int:
             sp = V.speed(seg, dt)
             profiles.append(V.time_normalise(sp))
             sims.append(V.similarity_to_minimum_jerk(sp, dt))
-            h = touch.to_phone(seg, runner.screen)[:, 2]
+            local = touch.to_phone(seg, runner.screen)
+            h = local[:, 2]
+            planar.append(V.similarity_to_minimum_jerk(V.speed(local[:, :2], dt), dt))
             ph = V.phases(sp, h, dt)
             phases.append(ph)
             paths.append((1000 * V.path_length(seg), 1000 * np.max(h), sp[-1]))
@@ -50,6 +53,9 @@ def main(argv=None) -> int:
             "min_jerk_corr_median": float(np.median([s.corr for s in sims])),
             "min_jerk_nrmse_median": float(np.median([s.nrmse for s in sims])),
             "peak_time_fraction_median": float(np.median([s.peak_time_fraction for s in sims])),
+            "planar_min_jerk_corr_median": float(np.median([s.corr for s in planar])),
+            "planar_peak_time_fraction_median": float(np.median([s.peak_time_fraction
+                                                                 for s in planar])),
             "peak_speed_mps_median": float(np.median([np.max(p) for p in profiles])),
             "phases_s_median": {k: float(np.nanmedian([x.durations[k] for x in phases]))
                                 for k in ("lift_off", "pointing", "touch_down")},
@@ -76,7 +82,9 @@ def main(argv=None) -> int:
         if d["n"]:
             print(f"{style}: {d['n']} taps, min-jerk corr {d['min_jerk_corr_median']:.2f}, peak "
                   f"{d['peak_speed_mps_median']:.2f} m/s at {d['peak_time_fraction_median']:.2f} "
-                  f"of the movement; path {d['path_length_mm_median']:.0f} mm for "
+                  f"of the movement (along the screen: corr "
+                  f"{d['planar_min_jerk_corr_median']:.2f}, peak at "
+                  f"{d['planar_peak_time_fraction_median']:.2f}); path {d['path_length_mm_median']:.0f} mm for "
                   f"{d['screen_distance_mm']:.0f} mm on the screen, up to "
                   f"{d['max_height_mm_median']:.0f} mm above it, touch-down at "
                   f"{d['touchdown_speed_mps_median']:.2f} m/s (medians)")
