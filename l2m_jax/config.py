@@ -66,7 +66,8 @@ def default_config() -> config_dict.ConfigDict:
         width_mm=config_dict.placeholder(float),
         tolerance_mm=config_dict.placeholder(float),
         margin_mm=1.0,                    # keep the whole button this far inside the screen
-        # Training emphasis (taps): with probability focus_prob the target is drawn from
+        # Training emphasis: with probability focus_prob the tap's target (a swipe's end
+        # point: the nearest a swipe of the drawn direction and length can end) is drawn from
         # focus_box_mm = (x0, y0, x1, y1), phone frame mm, instead of the whole screen.
         focus_prob=0.0,
         focus_box_mm=config_dict.placeholder(tuple),

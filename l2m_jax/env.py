@@ -204,6 +204,16 @@ class TouchEnv:
         lo, hi = swipe_start_bounds(room, unit, length, jnp)
         start = lo + jax.random.uniform(k_x, (2,)) * (hi - lo)
         start = _snap(start, diff.grid_mm, lo, hi)
+        if cfg.target.focus_prob > 0:   # the swipe's end in the box (nearest it fits), same key rule
+            k_use, k_box = jax.random.split(jax.random.fold_in(key, 1))
+            box = jnp.asarray(cfg.target.focus_box_mm, jnp.float32)
+            end_lo, end_hi = lo + unit * length, hi + unit * length   # ends this swipe can have
+            b_lo = jnp.clip(box[:2], end_lo, end_hi)
+            b_hi = jnp.clip(box[2:], end_lo, end_hi)
+            end = b_lo + jax.random.uniform(k_box, (2,)) * (b_hi - b_lo)
+            focused = _snap(end - unit * length, diff.grid_mm, lo, hi)
+            use = jax.random.uniform(k_use) < cfg.target.focus_prob
+            start = jnp.where(use, focused, start)
         return start, jnp.float32(2 * r), start + unit * length
 
     def _task_info(self, key, level):
@@ -431,8 +441,6 @@ def _check_focus(cfg, half_mm) -> None:
         raise ValueError(f"target.focus_prob must be in [0, 1], not {t.focus_prob}")
     if t.focus_prob == 0:
         return
-    if cfg.operator != "tap":
-        raise ValueError("target.focus_prob applies to taps only")
     box = t.focus_box_mm
     if box is None or len(box) != 4 or not all(np.isfinite(v) for v in box):
         raise ValueError(f"target.focus_prob = {t.focus_prob} needs target.focus_box_mm = "

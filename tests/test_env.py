@@ -235,6 +235,44 @@ def test_focus_box_draws_that_share_of_targets_from_it(tap_env):
     assert np.all(on_grid | at_edge)
 
 
+def test_focus_box_draws_that_share_of_swipe_ends_from_it(tap_env):
+    """For swipes the focus box holds the end point: that share of the swipes end in it (to the
+    level's grid), every swipe still starts and ends on the screen, and an up-swipe too long to
+    end in a box at the bottom ends as low as it can."""
+    from l2m_jax import env as env_lib
+    plain_cfg = env_lib.default_config()
+    plain_cfg.operator = "swipe"
+    plain_env = env_lib.TouchEnv(plain_cfg)
+    cfg = env_lib.default_config()
+    cfg.operator = "swipe"
+    box = (-35.0, -80.0, 35.0, -40.0)
+    cfg.target.focus_prob = 0.5
+    cfg.target.focus_box_mm = box
+    env = env_lib.TouchEnv(cfg)
+    keys = jax.random.split(jax.random.PRNGKey(3), 1024)
+    level = len(env.levels) - 1
+    start, _, end = map(np.asarray, jax.jit(jax.vmap(lambda k: env._sample_task(k, level)))(keys))
+    start0, _, end0 = map(np.asarray,
+                          jax.jit(jax.vmap(lambda k: plain_env._sample_task(k, level)))(keys))
+    room = np.asarray(env.screen.half_mm) - cfg.swipe.region_radius_mm - cfg.target.margin_mm
+    for p in (start, end):
+        assert np.all(np.abs(p) <= room + 1e-4)
+    np.testing.assert_allclose(np.linalg.norm(end - start, axis=1),
+                               np.linalg.norm(end0 - start0, axis=1), atol=1e-4)   # same swipes
+    moved = np.any(start != start0, axis=1)
+    assert 0.40 < moved.mean() < 0.60
+    half_grid = float(env.levels[level, 2]) / 2 + 1e-3
+    up = (end - start)[:, 1] > 0
+    low = moved & ~up                       # down, left, right: the box is always within reach
+    assert low.sum() > 300
+    assert np.all(end[low, 1] <= box[3] + half_grid)
+    assert np.all(np.abs(end[low, 0]) <= min(box[2], room[0]) + half_grid)
+    # up-swipes so long that even the lowest end they can have lies above the box
+    long_up = moved & up & ((end - start)[:, 1] > room[1] + box[3] + 1.0)
+    assert long_up.sum() > 20
+    np.testing.assert_allclose(start[long_up, 1], -room[1], atol=half_grid)   # as low as it fits
+
+
 @pytest.mark.parametrize("prob,box,message", [
     (1.5, (-10.0, -10.0, 10.0, 10.0), "must be in"),
     (0.5, None, "needs target.focus_box_mm"),
