@@ -63,16 +63,21 @@ class Kinematics:
         goal = task_lib.phone_mm_to_world(np.asarray(target_mm, float), r.screen)
         return goal + r.screen.rot[:, 2] * (r.config.scene.fingertip_radius + above_mm / 1000.0)
 
+    def _ik(self, goal, x0=None):
+        """Least-squares inverse kinematics to the world point ``goal`` from the joint angles
+        ``x0`` (default: the rest pose, clipped to the ranges)."""
+        if x0 is None:
+            x0 = np.clip(self.q_rest[self.qadr], self.lo, self.hi)
+        return least_squares(self._residual, x0, args=(goal,), bounds=(self.lo, self.hi),
+                             diff_step=1e-3, max_nfev=400)
+
     def solve(self, target_mm, starts: int = 4, seed: int = 0) -> dict:
         """Closest the fingertip (touching the screen) gets to ``target_mm`` (phone frame)."""
         goal = self._goal(target_mm)
         rng = np.random.default_rng(seed)
         best = None
         for k in range(starts):
-            x0 = (np.clip(self.q_rest[self.qadr], self.lo, self.hi) if k == 0
-                  else rng.uniform(self.lo, self.hi))
-            res = least_squares(self._residual, x0, args=(goal,), bounds=(self.lo, self.hi),
-                                diff_step=1e-3, max_nfev=400)
+            res = self._ik(goal, None if k == 0 else rng.uniform(self.lo, self.hi))
             if best is None or res.cost < best.cost:
                 best = res
         err = float(np.linalg.norm(best.fun[:3]))
@@ -83,14 +88,9 @@ class Kinematics:
     def qacc(self, q, act) -> np.ndarray:
         """Accelerations of the arm's joints at rest (qvel = 0) in posture ``q`` with
         activations ``act`` (hand joints left out, as in l2m_jax.rest)."""
-        m, d = self.m, self.d
-        d.qpos[:] = self.q_rest
-        d.qpos[self.qadr] = q
-        d.qvel[:] = 0.0
-        d.act[:] = act
-        d.ctrl[:] = act
-        mujoco.mj_forward(m, d)
-        return d.qacc[self.arm].copy()
+        qpos = self.q_rest.copy()
+        qpos[self.qadr] = q
+        return rest.joint_accelerations(self.m, self.d, qpos, act, self.arm)
 
     def hold(self, target_mm, max_nfev: int = 1000, rounds: int = 3) -> dict:
         """Posture and activations that hold the fingertip still ``HOLD_ABOVE_MM`` above
@@ -101,8 +101,7 @@ class Kinematics:
         goal = self._goal(target_mm, HOLD_ABOVE_MM)
         free = self.runner.index.free_actuators
         nq = len(self.qadr)
-        ik = least_squares(self._residual, np.clip(self.q_rest[self.qadr], self.lo, self.hi),
-                           args=(goal,), bounds=(self.lo, self.hi), diff_step=1e-3, max_nfev=400)
+        ik = self._ik(goal)
 
         def activations(a):
             act = self.act_rest.copy()

@@ -84,7 +84,8 @@ def main(argv=None) -> int:
                   f"{d['peak_speed_mps_median']:.2f} m/s at {d['peak_time_fraction_median']:.2f} "
                   f"of the movement (along the screen: corr "
                   f"{d['planar_min_jerk_corr_median']:.2f}, peak at "
-                  f"{d['planar_peak_time_fraction_median']:.2f}); path {d['path_length_mm_median']:.0f} mm for "
+                  f"{d['planar_peak_time_fraction_median']:.2f}); path "
+                  f"{d['path_length_mm_median']:.0f} mm for "
                   f"{d['screen_distance_mm']:.0f} mm on the screen, up to "
                   f"{d['max_height_mm_median']:.0f} mm above it, touch-down at "
                   f"{d['touchdown_speed_mps_median']:.2f} m/s (medians)")

@@ -185,14 +185,9 @@ class TouchEnv:
         if self.operator == "tap":
             room = half - width / 2 - cfg.target.margin_mm
             target = _grid_point(jnp.stack([k_x, k_y]), room, diff.grid_mm)
-            if cfg.target.focus_prob > 0:   # keys of their own: without focus, draws unchanged
-                k_use, k_box = jax.random.split(jax.random.fold_in(key, 1))
-                box = jnp.asarray(cfg.target.focus_box_mm, jnp.float32)
-                lo, hi = jnp.clip(box[:2], -room, room), jnp.clip(box[2:], -room, room)
-                focused = _snap(lo + jax.random.uniform(k_box, (2,)) * (hi - lo),
-                                diff.grid_mm, lo, hi)
-                use = jax.random.uniform(k_use) < cfg.target.focus_prob
-                target = jnp.where(use, focused, target)
+            if cfg.target.focus_prob > 0:
+                use, point, lo, hi = _focus_draw(key, cfg.target, -room, room)
+                target = jnp.where(use, _snap(point, diff.grid_mm, lo, hi), target)
             return target, width, target
         # swipe: a direction, a length that fits, a start such that the end is on the screen
         r = cfg.swipe.region_radius_mm
@@ -204,16 +199,9 @@ class TouchEnv:
         lo, hi = swipe_start_bounds(room, unit, length, jnp)
         start = lo + jax.random.uniform(k_x, (2,)) * (hi - lo)
         start = _snap(start, diff.grid_mm, lo, hi)
-        if cfg.target.focus_prob > 0:   # the swipe's end in the box (nearest it fits), same key rule
-            k_use, k_box = jax.random.split(jax.random.fold_in(key, 1))
-            box = jnp.asarray(cfg.target.focus_box_mm, jnp.float32)
-            end_lo, end_hi = lo + unit * length, hi + unit * length   # ends this swipe can have
-            b_lo = jnp.clip(box[:2], end_lo, end_hi)
-            b_hi = jnp.clip(box[2:], end_lo, end_hi)
-            end = b_lo + jax.random.uniform(k_box, (2,)) * (b_hi - b_lo)
-            focused = _snap(end - unit * length, diff.grid_mm, lo, hi)
-            use = jax.random.uniform(k_use) < cfg.target.focus_prob
-            start = jnp.where(use, focused, start)
+        if cfg.target.focus_prob > 0:   # the end in the box, among the ends this swipe can have
+            use, end, _, _ = _focus_draw(key, cfg.target, lo + unit * length, hi + unit * length)
+            start = jnp.where(use, _snap(end - unit * length, diff.grid_mm, lo, hi), start)
         return start, jnp.float32(2 * r), start + unit * length
 
     def _task_info(self, key, level):
@@ -452,6 +440,17 @@ def _check_focus(cfg, half_mm) -> None:
     if x1 < -hx or x0 > hx or y1 < -hy or y0 > hy:
         raise ValueError(f"target.focus_box_mm {tuple(box)} lies off the "
                          f"{2 * hx:g} x {2 * hy:g} mm screen")
+
+
+def _focus_draw(key, target_cfg, lo, hi):
+    """The focus box's draw (``target.focus_prob`` > 0): whether this task uses it, a point
+    uniform in ``focus_box_mm`` clipped to ``[lo, hi]``, and that clipped box. Keys of their
+    own (folded from ``key``), so that the unfocused draws stay as without a box."""
+    k_use, k_box = jax.random.split(jax.random.fold_in(key, 1))
+    box = jnp.asarray(target_cfg.focus_box_mm, jnp.float32)
+    b_lo, b_hi = jnp.clip(box[:2], lo, hi), jnp.clip(box[2:], lo, hi)
+    point = b_lo + jax.random.uniform(k_box, (2,)) * (b_hi - b_lo)
+    return jax.random.uniform(k_use) < target_cfg.focus_prob, point, b_lo, b_hi
 
 
 def _grid_point(keys, room, grid_mm):

@@ -35,6 +35,17 @@ def arm_dofs(model) -> np.ndarray:
     return np.array([i for i in range(model.nv) if i not in hand])
 
 
+def joint_accelerations(model, data, qpos, act, dofs) -> np.ndarray:
+    """Accelerations of ``dofs`` with the body still (qvel = 0) in ``qpos`` with muscle
+    activations ``act``: gravity, passive and muscle forces, constraints (MuJoCo forward
+    dynamics in ``data``). Zero means the posture is held."""
+    data.qpos[:] = qpos
+    data.qvel[:] = 0.0
+    data.act[:] = act
+    mujoco.mj_forward(model, data)
+    return data.qacc[dofs].copy()
+
+
 @functools.lru_cache(maxsize=8)
 def _hold(cfg: scene.SceneConfig) -> np.ndarray:
     model = scene.mjx_model(cfg)
@@ -47,11 +58,8 @@ def _hold(cfg: scene.SceneConfig) -> np.ndarray:
     def residual(x):
         act = act0.copy()
         act[free] = x
-        d.qpos[:] = idx.start_qpos
-        d.qvel[:] = 0.0
-        d.act[:] = act
-        mujoco.mj_forward(model, d)
-        return np.concatenate([d.qacc[arm] / 10.0, 0.05 * x])
+        return np.concatenate([joint_accelerations(model, d, idx.start_qpos, act, arm) / 10.0,
+                               0.05 * x])
 
     sol = least_squares(residual, act0[free], bounds=ACT_BOUNDS, diff_step=1e-3, max_nfev=200)
     act = act0.copy()

@@ -122,8 +122,8 @@ def test_reach_finds_screen_points_and_refuses_points_out_of_reach(ckpts, tmp_pa
     assert centre["constraint_violation_rad"] < reach.TOL_EQ_RAD
     far = kin.solve((0.0, 600.0), starts=2)           # 60 cm beyond the top of the screen
     assert not far["reachable"] and far["tip_error_mm"] > 100.0
-    # holding: the rest activations do not hold the arm over the screen centre, the optimised
-    # ones do, within the control map's range and at the point
+    # holding: optimised activations hold the arm still over the screen centre, within the
+    # control map's range and at the point; without muscle the rest pose falls
     held = kin.hold((0.0, 0.0))
     assert held["holdable"] and held["hold_max_qacc"] <= reach.TOL_HOLD_QACC
     assert held["hold_tip_error_mm"] < reach.TOL_MM
