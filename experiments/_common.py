@@ -55,17 +55,19 @@ def runners(args, operators=("tap",)) -> tuple[dict, dict]:
 
 
 def tap_from(runner: Runner, rng, start_mm, target_mm, width_mm, start_width_mm=14.0,
-             box_mm=None):
+             box_mm=None, noise_on=None):
     """Tap a start button, then the target from where that ended (lift-off -> contact).
+    ``noise_on``: motor noise in both taps (default: as the policy was trained).
 
     Returns None if the start tap failed, else a dict with the movement time (first touch-up
     after the start to the first touch-down), the contact point, hit, and the trajectory of the
     second movement."""
-    traj0, state, out0 = runner.run(Task("tap", tuple(start_mm), start_width_mm), rng=rng)
+    traj0, state, out0 = runner.run(Task("tap", tuple(start_mm), start_width_mm), rng=rng,
+                                    noise_on=noise_on)
     if not out0.success:
         return None
     traj, end, out = runner.run(Task("tap", tuple(target_mm), width_mm, box_mm=box_mm), state,
-                                rng=rng)
+                                rng=rng, noise_on=noise_on)
     ups = np.flatnonzero(traj.touch_up)
     lift = int(ups[0]) if ups.size else None
     downs = np.flatnonzero(traj.touch_down)

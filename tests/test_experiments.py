@@ -135,3 +135,50 @@ def test_reach_finds_screen_points_and_refuses_points_out_of_reach(ckpts, tmp_pa
     doc = json.loads((tmp_path / "reach.json").read_text())
     assert rc == 0 and doc["points"] == 2 and len(doc["cells"]) == 2 and "commit" in doc
     assert doc["holdable"] is None and "holdable" not in doc["cells"][0]
+
+
+def test_aim_separates_the_policy_aim_from_the_motor_noise(tmp_path):
+    """experiments.aim on the shipped accurate policy: pairs are on the screen, the sensor grid
+    and apart; with the noise switched off the 'noisy' taps repeat the noise-free one exactly
+    (same errors, no scatter, nothing for the noise alone); with it on they scatter."""
+    from experiments import aim
+    from l2m_jax import policy as policy_lib
+    from l2m_jax.evaluate import button_room
+    from l2m_jax.runner import Runner
+    from l2m_jax.synthesis import PACKAGE_CHECKPOINTS
+
+    runner = Runner({"tap": policy_lib.load(PACKAGE_CHECKPOINTS / "tap_accurate.npz")})
+    phone = runner.scene_config.phone
+    pairs = aim.random_pairs(np.random.default_rng(3), 40, phone)
+    s, t = (np.array([p[i] for p in pairs]) for i in (0, 1))
+    assert np.all(np.hypot(*(t - s).T) >= aim.MIN_DISTANCE_MM)
+    assert np.all(np.abs(s) <= button_room(phone, 14.0) + 1e-9)
+    assert np.all(np.abs(t) <= button_room(phone, 10.0) + 1e-9)
+    assert np.allclose(np.round(t / phone.grid_mm) * phone.grid_mm, t)
+    assert np.allclose(np.round(s / phone.grid_mm) * phone.grid_mm, s)
+    pairs = [((0.0, 35.0), (0.0, -15.0)), ((-20.0, 10.0), (20.0, 10.0))]
+    runner.config.noise.enabled = False
+    quiet = aim.aim_study(runner, pairs, 4.0, 2, np.random.default_rng(0))
+    assert quiet["no_aim"] == 0 and quiet["noisy"]["n"] == 4
+    assert quiet["noisy"]["error_rate"] == quiet["noise_free"]["error_rate"]
+    assert quiet["noise_alone"]["errors"] == 0
+    assert all(r["noisy_sd_mm"] == [0.0, 0.0] for r in quiet["runs"])
+    assert np.allclose([r["noisy_mean_offset_mm"] for r in quiet["runs"]],
+                       [r["aim_offset_mm"] for r in quiet["runs"]])
+    runner.config.noise.enabled = True
+    noisy = aim.aim_study(runner, pairs[:1], 4.0, 6, np.random.default_rng(0))
+    assert noisy["runs"][0]["aim_offset_mm"] == quiet["runs"][0]["aim_offset_mm"]
+    assert max(noisy["runs"][0]["noisy_sd_mm"]) > 0.1
+    rc = aim.main(["--pairs", "1", "--repeats", "1", "--sizes", "10", "--styles", "accurate",
+                   "--out", str(tmp_path)])
+    doc = json.loads((tmp_path / "aim.json").read_text())
+    assert rc == 0 and (tmp_path / "aim.png").exists() and len(doc["studies"]["accurate"]) == 1
+    assert "normal" not in doc["studies"] or doc["studies"]["normal"][0]["pairs"] == 1
+
+
+def test_aim_movement_frame_measures_along_and_across_the_movement():
+    from experiments import aim
+    rows = [{"start_mm": (0.0, 35.0), "target_mm": (0.0, -15.0), "aim_offset_mm": [1.0, 2.0]},
+            {"start_mm": (-20.0, 0.0), "target_mm": (20.0, 0.0), "aim_offset_mm": [3.0, -1.0]}]
+    # moving down the screen, 2 mm above the target is 2 mm short, +x is to the mover's left
+    assert np.allclose(aim.movement_frame(rows), [[-1.0, -2.0], [1.0, 3.0]])
