@@ -55,7 +55,7 @@ def _strike_speed(res: dict, dt: float) -> float:
     """Speed (m/s) along the screen's plane over the control step that ended in touch-down."""
     k = res["contact_step"]
     tip = res["traj"].tip_phone
-    return float(np.hypot(*(tip[k, :2] - tip[k - 1, :2])) / dt) if k >= 1 else float("nan")
+    return float(np.hypot(*(tip[k, :2] - tip[k - 1, :2])) / dt) if k >= 1 else None
 
 
 def _pct(rate: dict) -> str:
@@ -111,8 +111,10 @@ def aim_study(runner, pairs, width_mm: float, repeats: int, rng) -> dict:
     track = movement_frame(aimed)
     sds = np.array([r["noisy_sd_mm"] for r in rows if r["noisy_sd_mm"] is not None]).reshape(-1, 2)
     missed = [r for r in aimed if not r["aim_hit"]]
+    speeds = [r["strike_planar_speed_m_s"] for r in aimed
+              if r["strike_planar_speed_m_s"] is not None]
     both = [(r["strike_planar_speed_m_s"], float(np.hypot(*r["noisy_sd_mm"]))) for r in aimed
-            if r["noisy_sd_mm"] is not None]
+            if r["noisy_sd_mm"] is not None and r["strike_planar_speed_m_s"] is not None]
     rho = (float(stats_.spearmanr(*np.array(both).T).statistic) if len(both) > 2 else None)
     return {"width_mm": width_mm, "pairs": len(pairs), "repeats": repeats,
             "no_aim": len(rows) - len(aimed),
@@ -128,9 +130,7 @@ def aim_study(runner, pairs, width_mm: float, repeats: int, rng) -> dict:
             "noise_sd_mm_median_xy": np.median(sds, axis=0).tolist() if len(sds) else None,
             "noise_free_misses_still_succeeding": sum(r["noise_free_success"] for r in missed),
             "noise_free_misses": len(missed),
-            "strike_planar_speed_m_s_median": (float(np.median([r["strike_planar_speed_m_s"]
-                                                                for r in aimed]))
-                                               if aimed else None),
+            "strike_planar_speed_m_s_median": float(np.median(speeds)) if speeds else None,
             "spearman_scatter_vs_strike_speed": rho,
             "runs": rows}
 
