@@ -212,3 +212,21 @@ def test_kill_and_resume_continues_the_run(tmp_path):
                          text=True, env=env, timeout=300,
                          cwd=Path(__file__).resolve().parent.parent)
     assert res.returncode == 2 and "reward.style: 'normal' -> 'accurate'" in res.stderr, res.stderr
+
+
+def test_init_from_a_run_with_other_network_sizes_names_them(tmp_path):
+    """--init from a run with 256-unit networks into a leg with 64-unit ones (e.g. --cpu-small)
+    stops before the restore, naming both sizes, instead of an orbax shape error."""
+    import json
+
+    import pytest
+
+    from l2m_jax.train import ppo, run as run_lib
+    cfg = ppo.default_config()
+    (tmp_path / "config.json").write_text(json.dumps(
+        {"ppo": {"policy_hidden": [256, 256], "value_hidden": list(cfg.value_hidden)}}))
+    cfg.policy_hidden = (64, 64)
+    with pytest.raises(SystemExit, match=r"ppo.policy_hidden: \[256, 256\] there, \[64, 64\] here"):
+        run_lib.init_networks_match(tmp_path, cfg)
+    cfg.policy_hidden = (256, 256)
+    run_lib.init_networks_match(tmp_path, cfg)          # same sizes: no complaint

@@ -212,12 +212,30 @@ def export_run_policy(run_dir, env, trainer, ts, summary) -> Path:
                              env.config.to_dict(), env._layout, record)
 
 
+def init_networks_match(run: Path, ppo_cfg) -> None:
+    """Refuse, naming both, an ``--init`` run whose network sizes differ from this leg's (the
+    restore would otherwise fail deep in orbax with a shape error)."""
+    path = Path(run) / "config.json"
+    if not path.exists():
+        return                                  # nothing to compare; the restore checks shapes
+    saved = json.loads(path.read_text()).get("ppo", {})
+    diffs = [f"ppo.{k}: {list(saved[k])} there, {list(ppo_cfg[k])} here"
+             for k in ("policy_hidden", "value_hidden")
+             if k in saved and list(saved[k]) != list(ppo_cfg[k])]
+    if diffs:
+        sizes = json.dumps(list(saved.get("policy_hidden", [])), separators=(",", ":"))
+        raise SystemExit(f"--init {run}: its networks differ from this leg's ("
+                         + "; ".join(diffs) + "); set them to the run's with --set, e.g. "
+                         f"--set ppo.policy_hidden={sizes}")
+
+
 def load_params(run: Path, env_cfg, ppo_cfg):
     """(normalizer, policy, value) from the latest checkpoint of another run (fine-tuning)."""
     from l2m_jax import env as env_lib
     from l2m_jax.train import checkpoint as ckpt_lib
     from l2m_jax.train import ppo
 
+    init_networks_match(run, ppo_cfg)
     mngr = ckpt_lib.manager(Path(run) / "checkpoints")
     env = env_lib.TouchEnv(env_cfg)
     like = ppo.Trainer(env, ppo_cfg).init_state(0)
