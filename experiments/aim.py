@@ -13,6 +13,7 @@ import numpy as np
 from scipy import stats as stats_
 
 from experiments import _common as C
+from l2m_jax import touch
 from l2m_jax.analysis import stats
 from l2m_jax.evaluate import button_room
 
@@ -49,6 +50,18 @@ def movement_frame(rows) -> np.ndarray:
         o = np.asarray(r["aim_offset_mm"])
         out.append((o[0] * u[1] - o[1] * u[0], o @ u))
     return np.asarray(out).reshape(-1, 2)
+
+
+def wrong_contact_bouts(contact_state) -> list[int]:
+    """Lengths (control steps) of the stretches in contact off the target."""
+    out, n = [], 0
+    for c in np.asarray(contact_state):
+        if c == touch.ELSEWHERE:
+            n += 1
+        elif n:
+            out.append(n)
+            n = 0
+    return out + ([n] if n else [])
 
 
 def _strike_speed(res: dict, dt: float) -> float:
@@ -95,12 +108,14 @@ def aim_study(runner, pairs, width_mm: float, repeats: int, rng) -> dict:
                 alone_miss += bool(np.hypot(*(p - p0)) > width_mm / 2)
         pts = np.asarray(pts).reshape(-1, 2)
         strike = _strike_speed(free, runner.config.ctrl_dt) if has_aim else None
+        bouts = wrong_contact_bouts(free["traj"].contact_state) if free else []
         rows.append({"start_mm": start, "target_mm": target,
                      "aim": ("ok" if has_aim else
                              "start tap failed" if free is None else "no touch-down"),
                      "aim_offset_mm": (p0 - target).tolist() if has_aim else None,
                      "aim_hit": bool(free["hit"]) if has_aim else None,
                      "strike_planar_speed_m_s": strike,
+                     "noise_free_wrong_contact_steps": bouts,
                      "noise_free_success": bool(free["success"]) if free else None,
                      "noise_free_errors": int(free["errors"]) if free else None,
                      "noisy_touchdowns": len(pts),
@@ -111,6 +126,7 @@ def aim_study(runner, pairs, width_mm: float, repeats: int, rng) -> dict:
     track = movement_frame(aimed)
     sds = np.array([r["noisy_sd_mm"] for r in rows if r["noisy_sd_mm"] is not None]).reshape(-1, 2)
     missed = [r for r in aimed if not r["aim_hit"]]
+    all_bouts = [b for r in rows for b in r["noise_free_wrong_contact_steps"]]
     speeds = [r["strike_planar_speed_m_s"] for r in aimed
               if r["strike_planar_speed_m_s"] is not None]
     both = [(r["strike_planar_speed_m_s"], float(np.hypot(*r["noisy_sd_mm"]))) for r in aimed
@@ -132,6 +148,8 @@ def aim_study(runner, pairs, width_mm: float, repeats: int, rng) -> dict:
             "noise_free_misses": len(missed),
             "strike_planar_speed_m_s_median": float(np.median(speeds)) if speeds else None,
             "spearman_scatter_vs_strike_speed": rho,
+            "noise_free_wrong_contacts": len(all_bouts),
+            "wrong_contact_steps_median": float(np.median(all_bouts)) if all_bouts else None,
             "runs": rows}
 
 

@@ -182,3 +182,7 @@ def test_aim_movement_frame_measures_along_and_across_the_movement():
             {"start_mm": (-20.0, 0.0), "target_mm": (20.0, 0.0), "aim_offset_mm": [3.0, -1.0]}]
     # moving down the screen, 2 mm above the target is 2 mm short, +x is to the mover's left
     assert np.allclose(aim.movement_frame(rows), [[-1.0, -2.0], [1.0, 3.0]])
+    from l2m_jax import touch
+    n, on, off = touch.NONE, touch.ON_TARGET, touch.ELSEWHERE
+    assert aim.wrong_contact_bouts([n, off, off, n, off, on, off]) == [2, 1, 1]
+    assert aim.wrong_contact_bouts([n, on, n]) == []
