@@ -128,8 +128,8 @@ def main(operator: str, argv=None) -> int:
         print(f"error: --resume: no checkpoints in {run_dir}", file=sys.stderr)
         return 2
     legs = []
-    if args.resume and (Path(run_dir) / "config.json").exists():
-        prev = json.loads((Path(run_dir) / "config.json").read_text())
+    prev = saved_config(run_dir) if args.resume else None
+    if prev is not None:
         try:
             changed = resume_changes(prev["env"], env_cfg.to_dict())
         except ValueError as e:
@@ -212,13 +212,16 @@ def export_run_policy(run_dir, env, trainer, ts, summary) -> Path:
                              env.config.to_dict(), env._layout, record)
 
 
+def saved_config(run_dir) -> dict | None:
+    """The ``config.json`` a run saved (env, ppo, argv, legs), or None if it has none."""
+    path = Path(run_dir) / "config.json"
+    return json.loads(path.read_text()) if path.exists() else None
+
+
 def init_networks_match(run: Path, ppo_cfg) -> None:
     """Refuse, naming both, an ``--init`` run whose network sizes differ from this leg's (the
     restore would otherwise fail deep in orbax with a shape error)."""
-    path = Path(run) / "config.json"
-    if not path.exists():
-        return                                  # nothing to compare; the restore checks shapes
-    saved = json.loads(path.read_text()).get("ppo", {})
+    saved = (saved_config(run) or {}).get("ppo", {})   # none: the restore checks shapes
     diffs = [f"ppo.{k}: {list(saved[k])} there, {list(ppo_cfg[k])} here"
              for k in ("policy_hidden", "value_hidden")
              if k in saved and list(saved[k]) != list(ppo_cfg[k])]
