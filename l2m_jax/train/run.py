@@ -222,14 +222,14 @@ def init_networks_match(run: Path, ppo_cfg) -> None:
     """Refuse, naming both, an ``--init`` run whose network sizes differ from this leg's (the
     restore would otherwise fail deep in orbax with a shape error)."""
     saved = (saved_config(run) or {}).get("ppo", {})   # none: the restore checks shapes
-    diffs = [f"ppo.{k}: {list(saved[k])} there, {list(ppo_cfg[k])} here"
-             for k in ("policy_hidden", "value_hidden")
-             if k in saved and list(saved[k]) != list(ppo_cfg[k])]
-    if diffs:
-        sizes = json.dumps(list(saved.get("policy_hidden", [])), separators=(",", ":"))
-        raise SystemExit(f"--init {run}: its networks differ from this leg's ("
-                         + "; ".join(diffs) + "); set them to the run's with --set, e.g. "
-                         f"--set ppo.policy_hidden={sizes}")
+    keys = [k for k in ("policy_hidden", "value_hidden")
+            if k in saved and list(saved[k]) != list(ppo_cfg[k])]
+    if keys:
+        diffs = "; ".join(f"ppo.{k}: {list(saved[k])} there, {list(ppo_cfg[k])} here" for k in keys)
+        sets = " ".join(f"--set ppo.{k}={json.dumps(list(saved[k]), separators=(',', ':'))}"
+                        for k in keys)
+        raise SystemExit(f"--init {run}: its networks differ from this leg's ({diffs}); "
+                         f"set them to the run's: {sets}")
 
 
 def load_params(run: Path, env_cfg, ppo_cfg):
