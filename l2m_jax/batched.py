@@ -35,7 +35,13 @@ class BatchedRunner:
         for op, pol in policies.items():
             cfg = base.copy_and_resolve_references()
             cfg.operator = op
+            own = env_config_of(pol.env_config)     # each policy observes what it was trained on
+            for key in ("obs_time", "obs_control", "obs_goal_offset"):
+                cfg[key] = own[key]
             self.envs[op] = env_lib.TouchEnv(cfg)
+            if self.envs[op].observation_size != pol.obs_size:
+                raise ValueError(f"policy {op!r} expects {pol.obs_size} observations; "
+                                 f"this scene gives {self.envs[op].observation_size}")
             self.params[op] = (tuple((jnp.asarray(w), jnp.asarray(b)) for w, b in pol.layers),
                                jnp.asarray(pol.obs_mean), jnp.asarray(pol.obs_std))
         self.env = next(iter(self.envs.values()))

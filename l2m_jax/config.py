@@ -80,6 +80,10 @@ def default_config() -> config_dict.ConfigDict:
     c.bounds = (0.10, 0.16, 0.20)         # out-of-bounds box around the phone, phone frame (m)
     c.obs_time = True                     # append the elapsed fraction of the episode
     c.obs_control = True                  # append the relative control state u (efference copy)
+    # append the goal's offset from the fingertip's underside in the phone frame (mm,
+    # tanh-squashed at GOAL_OFFSET_MM): 5-10x the resolution near the goal of the reference's
+    # world-box positions. Not in the reference; off for the shipped policies.
+    c.obs_goal_offset = False
     return c
 
 

@@ -37,7 +37,7 @@ from ml_collections import config_dict
 from l2m_jax import control, curriculum, noise, rest, reward, scene, touch
 from l2m_jax._mjx import mjx
 from l2m_jax.config import OPERATORS, default_config, scene_config  # noqa: F401 (re-exported)
-from l2m_jax.task import (effort_rate, goal_world, obs_layout, observation,  # noqa: F401
+from l2m_jax.task import (config_layout, effort_rate, goal_world, obs_layout, observation,  # noqa: F401
                           phone_mm_to_world, swipe_max_length, swipe_start_bounds,
                           task_events, SWIPE_DIRECTIONS)
 
@@ -134,7 +134,7 @@ class TouchEnv:
         self._fmax = jnp.asarray(idx.fmax, jnp.float32)
         self.rest_u = rest.rest_u(self.scene_config, cfg.rest_control)
         self._rest = self._rest_data()
-        self._layout = obs_layout(idx.nu, cfg.obs_time, cfg.obs_control)
+        self._layout = config_layout(idx.nu, cfg)
 
     # ---------------------------------------------------------------- sizes
     @property
@@ -351,7 +351,8 @@ class TouchEnv:
     @_in_physics_precision
     def _observation(self, data, info, touch_state):
         return observation(self._layout, data.act, info, touch_state, self.screen,
-                           self.operator, self.n_steps, xp=jnp)
+                           self.operator, self.n_steps, xp=jnp,
+                           tip_radius=self.config.scene.fingertip_radius)
 
     @staticmethod
     def continue_with(info: dict, task: dict) -> dict:

@@ -116,11 +116,13 @@ class Runner:
         self.n_substeps = int(round(cfg.ctrl_dt / cfg.sim_dt))
         self.n_steps = int(round(cfg.episode_seconds / cfg.ctrl_dt))
         self.rest_u = rest.rest_u(self.scene_config, cfg.rest_control)
-        self.layout = task_lib.obs_layout(self.index.nu, cfg.obs_time, cfg.obs_control)
+        # each policy observes what it was trained on (e.g. with or without the goal offset)
+        self.layouts = {name: task_lib.config_layout(self.index.nu, env_config_of(pol.env_config))
+                        for name, pol in policies.items()}
         for name, pol in policies.items():
-            if pol.obs_size != sum(self.layout.values()):
+            if pol.obs_size != sum(self.layouts[name].values()):
                 raise ValueError(f"policy {name!r} expects {pol.obs_size} observations; "
-                                 f"this scene gives {sum(self.layout.values())}")
+                                 f"this scene gives {sum(self.layouts[name].values())}")
 
     # ------------------------------------------------------------- states
     def rest_state(self) -> BodyState:
@@ -155,6 +157,7 @@ class Runner:
             raise KeyError(f"no policy for operator {task.operator!r}; have "
                            f"{sorted(self.policies)}")
         pol = self.policies[task.operator]
+        layout = self.layouts[task.operator]
         cfg = self.config
         m, d, idx = self.model, self.data, self.index
         rng = rng if rng is not None else np.random.default_rng(0)
@@ -183,8 +186,9 @@ class Runner:
         free, masked, mask_u = idx.free_actuators, idx.masked, idx.mask_u
         fmax = idx.fmax[free]
         for k in range(limit):
-            obs = task_lib.observation(self.layout, d.act.astype(np.float32), info, touch_state,
-                                      self.screen, task.operator, self.n_steps, xp=np)
+            obs = task_lib.observation(layout, d.act.astype(np.float32), info, touch_state,
+                                       self.screen, task.operator, self.n_steps, xp=np,
+                                       tip_radius=self.scene_config.fingertip_radius)
             a = np.clip(pol(obs), -1.0, 1.0)
             if noise_on:
                 z_sdn, z_cn = (noise_draws(k) if noise_draws is not None

@@ -13,14 +13,22 @@ TAP, SWIPE = 0, 1
 
 
 # observation layout: name -> size (nu for the activations)
-def obs_layout(nu: int, with_time: bool, with_control: bool) -> dict:
+def obs_layout(nu: int, with_time: bool, with_control: bool,
+               with_goal_offset: bool = False) -> dict:
     layout = {"activation": nu, "tip_pos": 3, "tip_vel": 3, "goal_pos": 3, "next_goal_pos": 3,
               "distance": 1, "width": 1, "contact": 3, "fatigue": 1, "operator": 1}
     if with_time:
         layout["time"] = 1
     if with_control:
         layout["control"] = nu
+    if with_goal_offset:
+        layout["goal_offset"] = 3
     return layout
+
+
+def config_layout(nu: int, cfg) -> dict:
+    """The observation layout an environment config asks for."""
+    return obs_layout(nu, cfg.obs_time, cfg.obs_control, bool(cfg.get("obs_goal_offset", False)))
 
 
 # normalisation of positions (REFERENCE.md, "Observation"): world box -> [-1, 1]
@@ -31,6 +39,20 @@ POS_HI = np.array([0.1, -0.12, 1.26], np.float32)
 def normalise_pos(p, xp=np):
     return 2.0 * (p - POS_LO) / (POS_HI - POS_LO) - 1.0
 
+
+
+# scale of the goal offset (``goal_offset``): tanh(offset / GOAL_OFFSET_MM), so 1 mm near the
+# goal moves it by 0.1 (0.01 in the normalised world position) and it saturates beyond ~30 mm
+GOAL_OFFSET_MM = 10.0
+
+
+def goal_offset(tip_world, goal_world_pos, tip_radius, screen, xp=np):
+    """The goal minus the fingertip's underside, phone frame (x, y along the screen, z along its
+    normal; mm), squashed: ``tanh(offset / GOAL_OFFSET_MM)``. At a touch on the goal it is 0."""
+    under = touch.to_phone(tip_world, screen, xp) * 1000.0
+    under = under - xp.asarray([0.0, 0.0, tip_radius * 1000.0])
+    goal = touch.to_phone(goal_world_pos, screen, xp) * 1000.0
+    return xp.tanh((goal - under) / GOAL_OFFSET_MM)
 
 
 # Swipe directions in the phone frame, in the order the environment draws them.
@@ -94,7 +116,8 @@ def goal_world(info, phase, screen, xp=np):
     return phone_mm_to_world(goal_mm, screen, xp)
 
 
-def observation(layout, act, info, touch_state, screen, operator, n_steps, xp=np):
+def observation(layout, act, info, touch_state, screen, operator, n_steps, xp=np,
+                tip_radius=0.006):
     """The observation vector (paper's POMDP; layout from :func:`obs_layout`)."""
     goal = goal_world(info, info["phase"], screen, xp)
     one_hot = (xp.arange(3) == touch_state).astype(xp.float32)
@@ -112,6 +135,8 @@ def observation(layout, act, info, touch_state, screen, operator, n_steps, xp=np
         "time": (xp.asarray(info["step"]).astype(xp.float32) / n_steps)[None],
         "control": info["u"],
     }
+    if "goal_offset" in layout:
+        parts["goal_offset"] = goal_offset(info["tip_pos"], goal, tip_radius, screen, xp)
     obs = xp.concatenate([xp.ravel(xp.asarray(parts[k])).astype(xp.float32) for k in layout])
     return xp.where(xp.isfinite(obs), obs, 0.0)
 

@@ -8,7 +8,7 @@ from l2m_jax import config, policy, scene, task
 
 
 def write_policy(path, *, hand="full", operator="tap", style="normal", constant=None, seed=0,
-                 hidden=(16,), noise=True):
+                 hidden=(16,), noise=True, goal_offset=False):
     """An l2m-policy file for the default scene. ``constant``: the policy outputs this action
     for every muscle (zero weights); otherwise small random weights."""
     cfg = config.default_config()
@@ -16,8 +16,9 @@ def write_policy(path, *, hand="full", operator="tap", style="normal", constant=
     cfg.operator = operator
     cfg.reward.style = style
     cfg.noise.enabled = noise
+    cfg.obs_goal_offset = goal_offset
     idx = scene.scene_index(scene.mjx_model(config.scene_config(cfg)))
-    layout = task.obs_layout(idx.nu, cfg.obs_time, cfg.obs_control)
+    layout = task.config_layout(idx.nu, cfg)
     n, a = sum(layout.values()), len(idx.free_actuators)
     rng = np.random.default_rng(seed)
     sizes = [n, *hidden, 2 * a]

@@ -84,3 +84,17 @@ def test_unknown_operator_is_an_error(scripted):
     r = Runner({"tap": scripted})
     with pytest.raises(KeyError, match="no policy for operator 'swipe'"):
         r.run(Task("swipe", (0.0, 0.0), 10.0, end_mm=(0.0, 30.0)))
+
+
+def test_each_policy_observes_its_own_layout(tmp_path):
+    """A tap policy trained with ``obs_goal_offset`` beside a swipe policy without it: the runner
+    gives each the observation it was trained on (the layout its file records) and runs both."""
+    tap = policy_lib.load(write_policy(tmp_path / "tap.npz", goal_offset=True))
+    swipe = policy_lib.load(write_policy(tmp_path / "swipe.npz", operator="swipe"))
+    assert tap.obs_size == swipe.obs_size + 3
+    r = Runner({"tap": tap, "swipe": swipe})
+    assert r.layouts["tap"] == tap.meta["obs_layout"] and list(r.layouts["tap"])[-1] == "goal_offset"
+    assert r.layouts["swipe"] == swipe.meta["obs_layout"] and "goal_offset" not in r.layouts["swipe"]
+    for t in (Task("tap", (0.0, 0.0), 10.0), Task("swipe", (0.0, 0.0), 10.0, end_mm=(0.0, 30.0))):
+        traj, _, out = r.run(t, noise_on=False, max_steps=5, stop_on_success=False)
+        assert out.steps == 5 and np.all(np.isfinite(traj.tip))

@@ -84,3 +84,25 @@ def test_jax_and_numpy_agree(screen):
                     jnp.array([8.0, -3.0]), 5.0, xp=jnp)
     np.testing.assert_allclose(np.asarray(b.point_mm), a.point_mm, atol=1e-4)
     assert int(b.state) == int(a.state) and bool(b.down) == bool(a.down)
+
+
+@pytest.mark.parametrize("x,y,h", [(0, 0, 0), (10.3, -20.7, 4.0), (-31.9, 72.2, 50.0)])
+def test_goal_offset_is_the_goal_minus_the_fingertip_underside(screen, x, y, h):
+    """The optional observation ``goal_offset`` (config ``obs_goal_offset``): phone-frame mm from
+    the fingertip's lowest point to the goal, tanh-squashed; zero for a touch on the goal."""
+    import jax.numpy as jnp
+
+    from l2m_jax import task
+    goal = task.phone_mm_to_world(np.array([x, y], np.float32), screen)
+    for dx, dy in [(0.0, 0.0), (1.0, 0.0), (0.0, -2.5), (-7.0, 30.0)]:
+        tip = tip_at(screen, x + dx, y + dy, h)
+        off = task.goal_offset(tip, goal, R, screen)
+        want = np.tanh(np.array([-dx, -dy, -h]) / task.GOAL_OFFSET_MM)
+        np.testing.assert_allclose(off, want, atol=2e-4)
+        np.testing.assert_allclose(task.goal_offset(jnp.asarray(tip), jnp.asarray(goal), R,
+                                                    screen, jnp), off, atol=1e-5)
+    # 1 mm near the goal moves it ~10x more than it moves the reference's world-box position
+    near = task.goal_offset(tip_at(screen, x + 1.0, y, h), goal, R, screen)
+    at = task.goal_offset(tip_at(screen, x, y, h), goal, R, screen)
+    box = task.normalise_pos(tip_at(screen, x + 1.0, y, h)) - task.normalise_pos(tip_at(screen, x, y, h))
+    assert abs(near[0] - at[0]) > 8 * np.abs(box).max()

@@ -230,3 +230,46 @@ def test_init_from_a_run_with_other_network_sizes_names_them(tmp_path):
         run_lib.init_networks_match(tmp_path, cfg)
     cfg.policy_hidden = (256, 256)
     run_lib.init_networks_match(tmp_path, cfg)          # same sizes: no complaint
+
+
+def test_widened_networks_start_out_as_the_run_they_come_from():
+    """--init from a run that observed less (e.g. without ``obs_goal_offset``): the first layers
+    get zero weights for the appended inputs, so policy and value give the old run's outputs
+    whatever the new inputs are; a layout that is not an append is refused, naming both."""
+    from brax.training.acme import running_statistics, specs
+
+    from l2m_jax import task
+    from l2m_jax.train import run as run_lib
+    cfg = ppo.default_config()
+    cfg.policy_hidden, cfg.value_hidden = (32, 32), (32,)
+    there = task.obs_layout(10, True, True)
+    here = task.obs_layout(10, True, True, with_goal_offset=True)
+    n_old, n_new, act = sum(there.values()), sum(here.values()), 4
+    assert n_new == n_old + 3 and list(here)[-1] == "goal_offset"
+    old = ppo.make_networks(n_old, act, cfg)
+    k1, k2, k3 = jax.random.split(jax.random.PRNGKey(3), 3)
+    pol, val = old.policy_network.init(k1), old.value_network.init(k2)
+    norm = running_statistics.init_state(specs.Array((n_old,), jnp.dtype("float32")))
+    norm = running_statistics.update(norm, 2.0 + 3.0 * jax.random.normal(k3, (500, n_old)))
+    norm2, pol2, val2 = run_lib.widen_observation((norm, pol, val), there, here)
+    obs = jax.random.normal(jax.random.PRNGKey(4), (7, n_old))
+    extra = jnp.concatenate([obs, jax.random.uniform(jax.random.PRNGKey(5), (7, 3), minval=-1)], 1)
+    new = ppo.make_networks(n_new, act, cfg)
+    np.testing.assert_allclose(new.policy_network.apply(norm2, pol2, extra),
+                               old.policy_network.apply(norm, pol, obs), rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(new.value_network.apply(norm2, val2, extra),
+                               old.value_network.apply(norm, val, obs), rtol=1e-5, atol=1e-5)
+    # the normaliser goes on learning the new inputs' statistics with the old ones' count
+    upd = running_statistics.update(norm2, jnp.concatenate(
+        [jnp.zeros((500, n_old)), jnp.full((500, 3), 0.5)], 1))
+    assert np.all(np.asarray(upd.mean[-3:]) > 0.2) and np.all(np.asarray(upd.mean[-3:]) < 0.3)
+    with pytest.raises(SystemExit, match="only entries appended"):
+        run_lib.widen_observation((norm, pol, val), here, there)
+
+
+def test_a_run_saved_before_the_goal_offset_resumes_without_it_only():
+    from l2m_jax.train import run as run_lib
+    old = {"operator": "tap", "obs_time": True}          # a config saved before the entry existed
+    assert run_lib.resume_changes(old, {**old, "obs_goal_offset": False}) == []
+    with pytest.raises(ValueError, match="obs_goal_offset: False -> True"):
+        run_lib.resume_changes(old, {**old, "obs_goal_offset": True})

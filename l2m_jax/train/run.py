@@ -171,7 +171,9 @@ def main(operator: str, argv=None) -> int:
 # What a run *is*: a resumed leg that changes one of these trains another policy under the same
 # name (e.g. `--resume` without the run's `--style accurate`), so it is refused.
 IDENTITY_KEYS = ("operator", "reward.", "scene.posture", "scene.hand", "ctrl_dt", "sim_dt",
-                 "obs_time", "obs_control", "episode_seconds")
+                 "obs_time", "obs_control", "obs_goal_offset", "episode_seconds")
+# entries added to the config after runs were saved, and what a run without them trained with
+ABSENT_MEANS = {"obs_goal_offset": False}
 
 
 def _flat(d: dict, prefix: str = "") -> dict:
@@ -188,8 +190,8 @@ def resume_changes(before: dict, after: dict) -> list[str]:
     """The env config entries that differ between a run's last leg and this one, as
     ``"key: old -> new"`` lines. Raises ValueError naming them if one defines the run
     (:data:`IDENTITY_KEYS`); other changes (curriculum, physics settings) are allowed and shown."""
-    a = _flat(json.loads(json.dumps(before)))
-    b = _flat(json.loads(json.dumps(after)))
+    a = {**ABSENT_MEANS, **_flat(json.loads(json.dumps(before)))}
+    b = {**ABSENT_MEANS, **_flat(json.loads(json.dumps(after)))}
     lines, identity = [], []
     for key in sorted(set(a) | set(b)):
         if a.get(key, "<absent>") != b.get(key, "<absent>"):
@@ -233,17 +235,62 @@ def init_networks_match(run: Path, ppo_cfg) -> None:
 
 
 def load_params(run: Path, env_cfg, ppo_cfg):
-    """(normalizer, policy, value) from the latest checkpoint of another run (fine-tuning)."""
+    """(normalizer, policy, value) from the latest checkpoint of another run (fine-tuning). If
+    this leg observes more than that run did (entries appended to its layout, e.g.
+    ``obs_goal_offset``), the networks are widened so that they start out ignoring the new ones."""
     from l2m_jax import env as env_lib
+    from l2m_jax.task import config_layout
     from l2m_jax.train import checkpoint as ckpt_lib
     from l2m_jax.train import ppo
 
     init_networks_match(run, ppo_cfg)
-    mngr = ckpt_lib.manager(Path(run) / "checkpoints")
-    env = env_lib.TouchEnv(env_cfg)
+    saved_env = (saved_config(run) or {}).get("env", {})
+    run_cfg = env_cfg.copy_and_resolve_references()
+    for key in ("obs_time", "obs_control", "obs_goal_offset"):
+        run_cfg[key] = saved_env.get(key, ABSENT_MEANS.get(key, run_cfg[key]))
+    env = env_lib.TouchEnv(run_cfg)
     like = ppo.Trainer(env, ppo_cfg).init_state(0)
+    mngr = ckpt_lib.manager(Path(run) / "checkpoints")
     restored = ckpt_lib.restore(mngr, like)
     if restored is None:
         raise SystemExit(f"--init {run}: no checkpoint found in {Path(run) / 'checkpoints'}")
     ts, _ = restored
-    return ts.normalizer, ts.params.policy, ts.params.value
+    params = (ts.normalizer, ts.params.policy, ts.params.value)
+    here = config_layout(env.index.nu, env_cfg)
+    if here != env._layout:
+        params = widen_observation(params, env._layout, here, run)
+    return params
+
+
+def widen_observation(params, there: dict, here: dict, run="the --init run"):
+    """Networks and normaliser of a run that observed layout ``there``, for layout ``here``,
+    which must be ``there`` with entries appended: the new inputs get zero first-layer weights
+    (the policy and value start out as they were) and a normaliser of mean 0, std 1."""
+    import jax.numpy as jnp
+    import numpy as np
+
+    if list(here)[:len(there)] != list(there) or any(here[k] != there[k] for k in there):
+        raise SystemExit(f"--init {run}: it observed {list(there)}, this leg {list(here)}; "
+                         f"only entries appended at the end can be added to a trained network")
+    n_old, n_new = sum(there.values()), sum(here.values())
+    normalizer, policy, value = params
+
+    def first_layer_widened(net):
+        net = {"params": dict(net["params"])}
+        first = min(net["params"], key=lambda k: int(k.split("_")[-1]))
+        layer = dict(net["params"][first])
+        k = layer["kernel"]
+        assert k.shape[0] == n_old, (k.shape, n_old)
+        layer["kernel"] = jnp.concatenate([k, jnp.zeros((n_new - n_old, k.shape[1]), k.dtype)])
+        net["params"][first] = layer
+        return net
+
+    pad = n_new - n_old
+    sv, std = np.asarray(normalizer.summed_variance), np.asarray(normalizer.std)
+    count = float(np.median(sv / np.maximum(std, 1e-6) ** 2))   # Welford: std^2 = sv / count
+    normalizer = normalizer.replace(
+        mean=jnp.concatenate([normalizer.mean, jnp.zeros(pad, normalizer.mean.dtype)]),
+        std=jnp.concatenate([normalizer.std, jnp.ones(pad, normalizer.std.dtype)]),
+        summed_variance=jnp.concatenate([normalizer.summed_variance,
+                                         jnp.full(pad, count, normalizer.summed_variance.dtype)]))
+    return normalizer, first_layer_widened(policy), first_layer_widened(value)
