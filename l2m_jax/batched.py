@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from l2m_jax import parallel, touch
+from l2m_jax import parallel, task as task_lib, touch
 from l2m_jax import env as env_lib
 from l2m_jax.policy import Policy, forward
 from l2m_jax.runner import BodyState, Outcome, Task, Trajectory, env_config_of
@@ -36,7 +36,7 @@ class BatchedRunner:
             cfg = base.copy_and_resolve_references()
             cfg.operator = op
             own = env_config_of(pol.env_config)     # each policy observes what it was trained on
-            for key in ("obs_time", "obs_control", "obs_goal_offset"):
+            for key in task_lib.OBS_KEYS:
                 cfg[key] = own[key]
             self.envs[op] = env_lib.TouchEnv(cfg)
             if self.envs[op].observation_size != pol.obs_size:

@@ -26,6 +26,10 @@ def obs_layout(nu: int, with_time: bool, with_control: bool,
     return layout
 
 
+# the config entries that shape the observation (a policy's own, whatever its scene's)
+OBS_KEYS = ("obs_time", "obs_control", "obs_goal_offset")
+
+
 def config_layout(nu: int, cfg) -> dict:
     """The observation layout an environment config asks for."""
     return obs_layout(nu, cfg.obs_time, cfg.obs_control, bool(cfg.get("obs_goal_offset", False)))

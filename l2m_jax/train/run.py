@@ -239,14 +239,14 @@ def load_params(run: Path, env_cfg, ppo_cfg):
     this leg observes more than that run did (entries appended to its layout, e.g.
     ``obs_goal_offset``), the networks are widened so that they start out ignoring the new ones."""
     from l2m_jax import env as env_lib
-    from l2m_jax.task import config_layout
+    from l2m_jax.task import OBS_KEYS, config_layout
     from l2m_jax.train import checkpoint as ckpt_lib
     from l2m_jax.train import ppo
 
     init_networks_match(run, ppo_cfg)
     saved_env = (saved_config(run) or {}).get("env", {})
     run_cfg = env_cfg.copy_and_resolve_references()
-    for key in ("obs_time", "obs_control", "obs_goal_offset"):
+    for key in OBS_KEYS:
         run_cfg[key] = saved_env.get(key, ABSENT_MEANS.get(key, run_cfg[key]))
     env = env_lib.TouchEnv(run_cfg)
     like = ppo.Trainer(env, ppo_cfg).init_state(0)
