@@ -21,7 +21,7 @@ fi
 module=experiments.train_tap
 case "$name" in swipe*) module=experiments.train_swipe ;; esac
 python3 -m $module --run-dir /tmp/runs/$name --max-minutes "$minutes" $resume "$@" 2>&1 \
-  | grep -v "^Failed to import" | tee "$OUT/$name.log"
+  | grep --line-buffered -v "^Failed to import" | tee "$OUT/$name.log"
 rc=${PIPESTATUS[0]}
 # pack the latest checkpoint only (orbax keeps two; resuming needs the latest)
 old=()
