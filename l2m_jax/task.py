@@ -32,7 +32,7 @@ OBS_KEYS = ("obs_time", "obs_control", "obs_goal_offset")
 
 def config_layout(nu: int, cfg) -> dict:
     """The observation layout an environment config asks for."""
-    return obs_layout(nu, cfg.obs_time, cfg.obs_control, bool(cfg.get("obs_goal_offset", False)))
+    return obs_layout(nu, cfg.obs_time, cfg.obs_control, cfg.obs_goal_offset)
 
 
 # normalisation of positions (REFERENCE.md, "Observation"): world box -> [-1, 1]
