@@ -189,11 +189,16 @@ def test_kill_and_resume_continues_the_run(tmp_path):
     assert it_saved >= 3 and int(saved.iteration) == it_saved
     # resume for a few more iterations in a fresh process
     more = (it_saved + 4) * ppo.steps_per_iteration(p)
-    args = _cli(run, ["--resume"])
+    args = _cli(run, ["--resume", "--lr-from-here"])
     args[args.index("--total-steps") + 1] = str(more)
     res = subprocess.run(args, capture_output=True, text=True, env=env, timeout=600,
                          cwd=Path(__file__).resolve().parent.parent)
     assert res.returncode == 0, res.stdout + res.stderr
+    # its learning rate went on from where the first leg's schedule had got to
+    done = it_saved * ppo.updates_per_iteration(p)
+    leg2 = json.loads((run / "config.json").read_text())["ppo"]
+    assert leg2["lr_decay_begin"] == done and "note: the learning rate goes on" in res.stdout
+    assert leg2["learning_rate"] == pytest.approx(float(ppo.learning_rate_schedule(p)(done)))
     resumed, meta2 = ckpt.restore(ckpt.manager(ckpts), like)
     assert int(meta2["iterations"]) == it_saved + 4
     assert float(meta2["wall_time"]) > float(meta["wall_time"])
@@ -273,3 +278,72 @@ def test_a_run_saved_before_the_goal_offset_resumes_without_it_only():
     assert run_lib.resume_changes(old, {**old, "obs_goal_offset": False}) == []
     with pytest.raises(ValueError, match="obs_goal_offset: False -> True"):
         run_lib.resume_changes(old, {**old, "obs_goal_offset": True})
+
+
+def test_learning_rate_schedule_with_and_without_a_late_start():
+    """The whole run's decay: learning_rate at update 0, min_learning_rate at the last update of
+    total_steps; with ``lr_decay_begin`` the rate holds until then and reaches the minimum at the
+    same last update."""
+    p = ppo.default_config()
+    p.total_steps = 10 * ppo.steps_per_iteration(p)
+    last = ppo.total_updates(p)
+    assert last == 10 * ppo.updates_per_iteration(p) == 320
+    lr = ppo.learning_rate_schedule(p)
+    assert float(lr(0)) == pytest.approx(3e-4) and float(lr(last)) == pytest.approx(3e-5)
+    assert float(lr(last // 2)) == pytest.approx(1.65e-4)
+    p.learning_rate, p.lr_decay_begin = 1e-4, 240
+    lr = ppo.learning_rate_schedule(p)
+    assert float(lr(0)) == float(lr(240)) == pytest.approx(1e-4)
+    assert float(lr(280)) == pytest.approx(6.5e-5) and float(lr(last)) == pytest.approx(3e-5)
+
+
+def test_lr_from_here_goes_on_where_the_last_leg_was(tmp_path):
+    """A resumed leg that raises --total-steps: with --lr-from-here its rate starts where the
+    last leg's schedule had got to (or at a given rate) and decays over the rest; what stands in
+    the way (no --resume, other batch settings, nothing left to do) is named."""
+    from l2m_jax.train import checkpoint as ckpt_lib
+    from l2m_jax.train import run as run_lib
+    first = ppo.default_config()
+    first.total_steps = 20 * ppo.steps_per_iteration(first)
+    mngr = ckpt_lib.manager(tmp_path / "checkpoints")
+    ckpt_lib.save(mngr, 5, {"x": jnp.zeros(2)}, {"iterations": 5})
+    mngr.wait_until_finished()
+    prev = {"ppo": first.to_dict()}
+    leg = ppo.default_config()
+    leg.total_steps = 100 * ppo.steps_per_iteration(leg)
+    done = 5 * ppo.updates_per_iteration(leg)
+    begin, lr = run_lib.lr_from_here(tmp_path, prev, leg, "last", resume=True)
+    reached = float(ppo.learning_rate_schedule(first)(done))   # a quarter of the first leg
+    assert begin == done and lr == pytest.approx(reached) and reached == pytest.approx(2.325e-4)
+    sched = ppo.learning_rate_schedule(leg)
+    assert float(sched(done)) == pytest.approx(reached)
+    assert float(sched(ppo.total_updates(leg))) == pytest.approx(leg.min_learning_rate)
+    # without the option the raised total would have restarted it higher
+    plain = ppo.default_config()
+    plain.total_steps = leg.total_steps
+    assert float(ppo.learning_rate_schedule(plain)(done)) > reached + 4e-5
+    # a leg after this one goes on from this one's schedule (lr_decay_begin is kept)
+    later = ppo.default_config()
+    later.total_steps = leg.total_steps
+    mngr = ckpt_lib.manager(tmp_path / "checkpoints")
+    ckpt_lib.save(mngr, 50, {"x": jnp.zeros(2)}, {"iterations": 50})
+    mngr.wait_until_finished()
+    later.total_steps = 200 * ppo.steps_per_iteration(later)
+    _, lr2 = run_lib.lr_from_here(tmp_path, {"ppo": leg.to_dict()}, later, "last", resume=True)
+    assert lr2 == pytest.approx(float(sched(50 * ppo.updates_per_iteration(leg))))
+    # a given rate
+    given = ppo.default_config()
+    given.total_steps = leg.total_steps
+    assert run_lib.lr_from_here(tmp_path, prev, given, "1e-4", resume=True)[1] == 1e-4
+    with pytest.raises(ValueError, match="with --resume"):
+        run_lib.lr_from_here(tmp_path, prev, ppo.default_config(), "last", resume=False)
+    with pytest.raises(ValueError, match="not a learning rate"):
+        run_lib.lr_from_here(tmp_path, prev, given, "fast", resume=True)
+    other = ppo.default_config()
+    other.total_steps, other.num_envs = leg.total_steps, 2048
+    with pytest.raises(ValueError, match="num_envs: 4096 -> 2048"):
+        run_lib.lr_from_here(tmp_path, prev, other, "last", resume=True)
+    short = ppo.default_config()
+    short.total_steps = 30 * ppo.steps_per_iteration(short)
+    with pytest.raises(ValueError, match="raise --total-steps"):
+        run_lib.lr_from_here(tmp_path, prev, short, "last", resume=True)

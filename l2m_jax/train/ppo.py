@@ -50,6 +50,8 @@ def default_config() -> config_dict.ConfigDict:
     c.num_updates_per_batch = 4
     c.learning_rate = 3e-4
     c.min_learning_rate = 3e-5       # linear decay to this over total_steps
+    c.lr_decay_begin = 0             # optimizer updates at learning_rate before the decay starts
+                                     # (a resumed leg's --lr-from-here: the updates done so far)
     c.entropy_cost = 1e-3
     c.discounting = 0.99
     c.gae_lambda = 0.95
@@ -102,11 +104,27 @@ def make_networks(obs_size: int, act_size: int, cfg) -> ppo_networks.PPONetworks
         activation=linen.swish, init_noise_std=cfg.init_noise_std)
 
 
-def _optimizer(cfg, total_updates: int):
-    schedule = optax.linear_schedule(cfg.learning_rate, cfg.min_learning_rate,
-                                     max(total_updates, 1))
+def updates_per_iteration(cfg) -> int:
+    """Adam updates of one training iteration: ``num_updates_per_batch * num_minibatches``."""
+    return cfg.num_updates_per_batch * cfg.num_minibatches
+
+
+def total_updates(cfg) -> int:
+    """Adam updates of a whole run of ``cfg.total_steps`` env steps (whole iterations)."""
+    return int(np.ceil(cfg.total_steps / steps_per_iteration(cfg))) * updates_per_iteration(cfg)
+
+
+def learning_rate_schedule(cfg) -> optax.Schedule:
+    """``learning_rate`` until ``lr_decay_begin`` updates, then linear to ``min_learning_rate``
+    at the run's last update (:func:`total_updates`)."""
+    begin = int(cfg.lr_decay_begin)
+    return optax.linear_schedule(cfg.learning_rate, cfg.min_learning_rate,
+                                 max(total_updates(cfg) - begin, 1), transition_begin=begin)
+
+
+def _optimizer(cfg):
     return optax.chain(optax.clip_by_global_norm(cfg.max_grad_norm),
-                       optax.adam(learning_rate=schedule))
+                       optax.adam(learning_rate=learning_rate_schedule(cfg)))
 
 
 @dataclasses.dataclass
@@ -136,11 +154,9 @@ class Trainer:
         self.env_ids = parallel.split_batch(jnp.arange(cfg.num_envs), self.mesh)
         self.unrolls_per_iter = cfg.batch_size * cfg.num_minibatches // cfg.num_envs
         self.steps_per_iter = steps_per_iteration(cfg)
-        total_iters = int(np.ceil(cfg.total_steps / self.steps_per_iter))
         self.networks = make_networks(self.env.observation_size, self.env.action_size, cfg)
         self.make_policy = ppo_networks.make_inference_fn(self.networks)
-        self.optimizer = _optimizer(cfg, total_iters * cfg.num_updates_per_batch
-                                    * cfg.num_minibatches)
+        self.optimizer = _optimizer(cfg)
         loss_fn = functools.partial(
             ppo_losses.compute_ppo_loss, ppo_network=self.networks,
             entropy_cost=cfg.entropy_cost, discounting=cfg.discounting,

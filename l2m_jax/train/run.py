@@ -32,6 +32,11 @@ def parser(operator: str) -> argparse.ArgumentParser:
     p.add_argument("--init", type=Path, default=None,
                    help="start from this run's latest checkpoint (a run dir) to fine-tune")
     p.add_argument("--resume", action="store_true", help="continue the run in --run-dir")
+    p.add_argument("--lr-from-here", nargs="?", const="last", default=None, metavar="LR",
+                   help="with --resume: start this leg at LR (default: the rate the last leg's "
+                        "schedule reached) and decay it linearly to ppo.min_learning_rate over "
+                        "the rest of --total-steps, instead of the whole run's schedule, which "
+                        "restarts high when --total-steps is raised")
     p.add_argument("--level", type=int, default=None,
                    help="start at this curriculum level (also when resuming)")
     p.add_argument("--seed", type=int, default=0)
@@ -139,6 +144,15 @@ def main(operator: str, argv=None) -> int:
         for line in changed:
             print(f"note: since the last leg, env.{line}", flush=True)
         legs = prev.get("legs", [prev.get("argv", [])])
+    if args.lr_from_here is not None:
+        try:
+            begin, lr = lr_from_here(run_dir, prev, ppo_cfg, args.lr_from_here, args.resume)
+        except ValueError as e:
+            print(f"error: --lr-from-here: {e}", file=sys.stderr)
+            return 2
+        print(f"note: the learning rate goes on from {lr:.3g} at update {begin:,} and decays "
+              f"to {ppo_cfg.min_learning_rate:.3g} at update {ppo.total_updates(ppo_cfg):,}",
+              flush=True)
     init_params = None
     if args.init is not None:
         init_params = load_params(args.init, env_cfg, ppo_cfg)
@@ -202,6 +216,54 @@ def resume_changes(before: dict, after: dict) -> list[str]:
     if identity:
         raise ValueError("this leg would train a different policy: " + "; ".join(identity))
     return lines
+
+
+# PPO entries that fix how many optimizer updates an iteration makes and how many env steps it
+# takes: the updates a run has done are counted with them
+UPDATE_GEOMETRY = ("num_envs", "unroll_length", "batch_size", "num_minibatches",
+                   "num_updates_per_batch")
+
+
+def lr_from_here(run_dir, prev: dict | None, ppo_cfg, value: str, resume: bool):
+    """Set ``ppo_cfg`` so that a resumed leg's learning rate starts at ``value`` (a number, or
+    ``"last"``: where the last leg's schedule, ``prev["ppo"]``, had got to) at the updates done so
+    far, and decays linearly to ``min_learning_rate`` at the new ``total_steps``. Returns
+    ``(updates done, starting rate)``; raises ValueError naming what stands in the way."""
+    from ml_collections import config_dict
+
+    from l2m_jax.train import checkpoint as ckpt_lib
+    from l2m_jax.train import ppo
+
+    if not resume:
+        raise ValueError("it continues a run: use it with --resume")
+    if prev is None:
+        raise ValueError(f"{Path(run_dir) / 'config.json'} is missing, so the last leg's "
+                         f"schedule is unknown")
+    before = prev["ppo"]
+    changed = [f"{k}: {before.get(k)} -> {ppo_cfg[k]}" for k in UPDATE_GEOMETRY
+               if before.get(k) != ppo_cfg[k]]
+    if changed:
+        raise ValueError(f"the batch settings differ from the last leg's ({'; '.join(changed)}), "
+                         f"so the updates done cannot be counted")
+    iterations = ckpt_lib.manager(Path(run_dir) / "checkpoints").latest_step()
+    if iterations is None:
+        raise ValueError(f"no checkpoint in {Path(run_dir) / 'checkpoints'}")
+    begin = int(iterations) * ppo.updates_per_iteration(ppo_cfg)
+    if value == "last":
+        last = config_dict.ConfigDict({**ppo.default_config().to_dict(), **before})
+        lr = float(ppo.learning_rate_schedule(last)(begin))
+    else:
+        try:
+            lr = float(value)
+        except ValueError:
+            raise ValueError(f"{value!r} is not a learning rate") from None
+        if not lr > 0:
+            raise ValueError(f"{value!r} is not a positive learning rate")
+    if begin >= ppo.total_updates(ppo_cfg):
+        raise ValueError(f"the run has done {begin:,} updates, all that --total-steps "
+                         f"{ppo_cfg.total_steps:,} allows: raise --total-steps")
+    ppo_cfg.learning_rate, ppo_cfg.lr_decay_begin = lr, begin
+    return begin, lr
 
 
 def export_run_policy(run_dir, env, trainer, ts, summary) -> Path:
