@@ -1,8 +1,10 @@
-"""Rewrite the carried myo-sim wheel with only the model files our scene reads (docs/gpu.md).
+"""Rewrite the carried myo-sim and MJX wheels without the files we never read (docs/gpu.md).
 
-    python tools/slim_myosim_wheel.py [OUT_DIR] [--wheel WHEEL]
+    python tools/slim_wheels.py [OUT_DIR] [--wheel WHEEL]
 
-The wheel is ~16 MB, mostly meshes and scene art of models we never build. This script
+The myo-sim wheel is ~16 MB, mostly meshes and scene art of models we never build; the MJX wheel
+is 7.3 MB, 6.5 of them `mujoco/mjx/test_data/` (models for MJX's own tests and `testspeed`).
+This script
 
 1. builds our scene (`l2m_jax.scene.build_spec`) for both postures x both hand settings with the
    *installed* myo_sim, and collects every file it needs inside the package: the mesh, texture,
@@ -11,11 +13,14 @@ The wheel is ~16 MB, mostly meshes and scene art of models we never build. This 
 2. writes `myo_sim-<version>-py3-none-any.whl` into OUT_DIR (default `.whl/`, replacing the big
    one) with all Python code, all text files (xml, json, md, ...) and the dist-info, but only the
    binary model assets found in step 1; RECORD is regenerated;
-3. installs the slim wheel into /tmp/slimcheck and, in a fresh interpreter with that copy first on
-   the path, compiles the four scenes and compares their sizes with the full package's.
+3. writes the MJX wheel (`mujoco_mjx-*.whl` in OUT_DIR, if there) again without
+   `mujoco/mjx/test_data/` (only MJX's tests and command-line tools read it), RECORD regenerated;
+4. installs the slim wheels into /tmp/slimcheck and, in a fresh interpreter with those copies
+   first on the path (MJX's ahead of the installed one inside the `mujoco` package), compiles the
+   four scenes for MuJoCo and MJX and compares their sizes with the full packages'.
 
 Needs mujoco, myo_sim (the same version as the wheel) and the project on the path, e.g.
-`PYTHONPATH=. python tools/slim_myosim_wheel.py`.
+`PYTHONPATH=. python tools/slim_wheels.py`. Rerunning it on slim wheels is harmless.
 """
 
 from __future__ import annotations
@@ -44,14 +49,21 @@ TEXT_SUFFIXES = {".xml", ".json", ".md", ".txt", ".yaml", ".yml", ".py"}
 # Run in a subprocess (fresh interpreter, slim copy first on sys.path): the compiled sizes of
 # the four scenes (`scene_sizes`), as JSON on the last line of stdout.
 PROBE = r"""
-import json, sys
+import json, os, sys
 sys.path.insert(0, sys.argv[2])
+import mujoco
+if os.path.isdir(os.path.join(sys.argv[1], "mujoco", "mjx")):
+    mujoco.__path__.insert(0, os.path.join(sys.argv[1], "mujoco"))
+    import mujoco.mjx
+    assert mujoco.mjx.__file__.startswith(sys.argv[1]), mujoco.mjx.__file__
+    print("slim mjx loaded from", mujoco.mjx.__file__)
 import myo_sim
-from slim_myosim_wheel import scene_sizes
+from slim_wheels import scene_sizes
 assert myo_sim.__file__.startswith(sys.argv[1]), myo_sim.__file__
 print(myo_sim.__file__)
 print(json.dumps(scene_sizes()))
 """
+MJX_UNREAD = "mujoco/mjx/test_data/"
 
 
 def scene_sizes() -> dict:
@@ -136,9 +148,11 @@ def record_line(name: str, data: bytes) -> str:
     return f"{name},sha256={digest},{len(data)}"
 
 
-def write_slim(src: Path, dst: Path, needed: set[str]) -> list[str]:
-    """Copy the kept members of wheel `src` into `dst` (written atomically), new RECORD last.
-    Returns the names of the members dropped."""
+def write_slim(src: Path, dst: Path, needed: set[str], keep=None) -> list[str]:
+    """Copy the kept members of wheel `src` into `dst` (written atomically), new RECORD last:
+    those `keep(name)` accepts (default: :func:`keep_member` with `needed`, which must all be
+    there). Returns the names of the members dropped."""
+    keep = keep or (lambda name: keep_member(name, needed))
     with zipfile.ZipFile(src) as zin:
         infos = [i for i in zin.infolist() if not i.is_dir()]
         record_name = next(i.filename for i in infos if i.filename.endswith(".dist-info/RECORD"))
@@ -146,8 +160,8 @@ def write_slim(src: Path, dst: Path, needed: set[str]) -> list[str]:
         if absent:
             raise SystemExit(f"the wheel lacks files the scene needs: {absent}")
         members = [i for i in infos if i.filename != record_name]
-        kept = [i for i in members if keep_member(i.filename, needed)]
-        dropped = [i.filename for i in members if not keep_member(i.filename, needed)]
+        kept = [i for i in members if keep(i.filename)]
+        dropped = [i.filename for i in members if not keep(i.filename)]
         fd, tmp = tempfile.mkstemp(dir=dst.parent, suffix=".whl.tmp")
         os.close(fd)
         try:
@@ -185,16 +199,19 @@ def check_record(wheel: Path) -> None:
         assert rows[record_name] == f"{record_name},,"
 
 
-def verify(wheel: Path, reference: dict) -> bool:
+def verify(wheels: list[Path], reference: dict) -> bool:
     shutil.rmtree(CHECK_DIR, ignore_errors=True)
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-index", "--no-deps",
-                    "--target", str(CHECK_DIR), str(wheel)], check=True)
+                    "--target", str(CHECK_DIR), *map(str, wheels)], check=True)
     env = dict(os.environ, PYTHONPATH=f"{CHECK_DIR}{os.pathsep}{REPO}")
     run = subprocess.run([sys.executable, "-c", PROBE, str(CHECK_DIR), str(REPO / "tools")],
                          env=env, cwd="/", capture_output=True, text=True)
     if run.returncode != 0:
         print(run.stdout, run.stderr, sep="\n")
         return False
+    for line in run.stdout.splitlines():
+        if line.startswith("slim mjx"):
+            print(line)
     where, result = run.stdout.strip().splitlines()[-2:]
     result = json.loads(result)
     print(f"slim myo_sim loaded from {where}")
@@ -236,12 +253,25 @@ def main() -> None:
     after = dst.stat().st_size
     print(f"dropped {len(dropped)} files; {src.name}: {before / 1e6:.2f} MB -> {after / 1e6:.2f} MB "
           f"(saves {(before - after) / 1e6:.2f} MB)")
+
+    slim = [dst]
+    from importlib.metadata import version
+    mjx_wheel = out_dir / f"mujoco_mjx-{version('mujoco-mjx')}-py3-none-any.whl"
+    if mjx_wheel.is_file():
+        before = mjx_wheel.stat().st_size
+        dropped = write_slim(mjx_wheel, mjx_wheel, set(),
+                             keep=lambda n: not n.startswith(MJX_UNREAD))
+        after = mjx_wheel.stat().st_size
+        print(f"dropped {len(dropped)} files; {mjx_wheel.name}: {before / 1e6:.2f} MB -> "
+              f"{after / 1e6:.2f} MB")
+        slim.append(mjx_wheel)
+    else:
+        print(f"no {mjx_wheel.name} in {out_dir} (the installed mujoco-mjx's version): left alone")
     total = sum(p.stat().st_size for p in out_dir.glob("*.whl"))
     print(f"all wheels in {out_dir}: {total / 1e6:.2f} MB ({total / 2**20:.2f} MiB)")
-
-    if not verify(dst, reference):
-        raise SystemExit("verification FAILED: the slim wheel does not build the same scenes")
-    print("verification passed: nq/nu/nmesh (and mesh vertices, textures) match the full package")
+    if not verify(slim, reference):
+        raise SystemExit("verification FAILED: the slim wheels do not build the same scenes")
+    print("verification passed: nq/nu/nmesh (and mesh vertices, textures) match the full packages")
 
 
 if __name__ == "__main__":
