@@ -324,7 +324,6 @@ def test_lr_from_here_goes_on_where_the_last_leg_was(tmp_path):
     assert float(ppo.learning_rate_schedule(plain)(done)) > reached + 4e-5
     # a leg after this one goes on from this one's schedule (lr_decay_begin is kept)
     later = ppo.default_config()
-    later.total_steps = leg.total_steps
     mngr = ckpt_lib.manager(tmp_path / "checkpoints")
     ckpt_lib.save(mngr, 50, {"x": jnp.zeros(2)}, {"iterations": 50})
     mngr.wait_until_finished()

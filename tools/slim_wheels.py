@@ -35,6 +35,7 @@ import subprocess
 import sys
 import tempfile
 import zipfile
+from importlib.metadata import version
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
@@ -148,15 +149,13 @@ def record_line(name: str, data: bytes) -> str:
     return f"{name},sha256={digest},{len(data)}"
 
 
-def write_slim(src: Path, dst: Path, needed: set[str], keep=None) -> list[str]:
-    """Copy the kept members of wheel `src` into `dst` (written atomically), new RECORD last:
-    those `keep(name)` accepts (default: :func:`keep_member` with `needed`, which must all be
-    there). Returns the names of the members dropped."""
-    keep = keep or (lambda name: keep_member(name, needed))
+def write_slim(src: Path, dst: Path, keep, required: set[str] = frozenset()) -> list[str]:
+    """Copy the members of wheel `src` that `keep(name)` accepts into `dst` (written atomically),
+    new RECORD last; every name in `required` must be in the wheel. Returns the names dropped."""
     with zipfile.ZipFile(src) as zin:
         infos = [i for i in zin.infolist() if not i.is_dir()]
         record_name = next(i.filename for i in infos if i.filename.endswith(".dist-info/RECORD"))
-        absent = sorted(n for n in needed if n not in {i.filename for i in infos})
+        absent = sorted(n for n in required if n not in {i.filename for i in infos})
         if absent:
             raise SystemExit(f"the wheel lacks files the scene needs: {absent}")
         members = [i for i in infos if i.filename != record_name]
@@ -249,18 +248,16 @@ def main() -> None:
             print(f"  {n}")
 
     before = src.stat().st_size
-    dropped = write_slim(src, dst, needed)
+    dropped = write_slim(src, dst, lambda name: keep_member(name, needed), required=needed)
     after = dst.stat().st_size
     print(f"dropped {len(dropped)} files; {src.name}: {before / 1e6:.2f} MB -> {after / 1e6:.2f} MB "
           f"(saves {(before - after) / 1e6:.2f} MB)")
 
     slim = [dst]
-    from importlib.metadata import version
     mjx_wheel = out_dir / f"mujoco_mjx-{version('mujoco-mjx')}-py3-none-any.whl"
     if mjx_wheel.is_file():
         before = mjx_wheel.stat().st_size
-        dropped = write_slim(mjx_wheel, mjx_wheel, set(),
-                             keep=lambda n: not n.startswith(MJX_UNREAD))
+        dropped = write_slim(mjx_wheel, mjx_wheel, lambda n: not n.startswith(MJX_UNREAD))
         after = mjx_wheel.stat().st_size
         print(f"dropped {len(dropped)} files; {mjx_wheel.name}: {before / 1e6:.2f} MB -> "
               f"{after / 1e6:.2f} MB")
