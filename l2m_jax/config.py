@@ -56,6 +56,7 @@ def default_config() -> config_dict.ConfigDict:
         w_distance=1.0, w_activation=10.0, w_jerk=1.0,
         terminal=1000.0,
         shaping_budget=900.0,             # bound on an episode's shaping; None: paper's weights unscaled
+        end_on_wrong_touch=False,         # training variant: a tap's wrong touch-down ends it as a failure
         dist_scale=0.25, jerk_scale=500.0,
     ))
     c.curriculum = config_dict.ConfigDict(dict(

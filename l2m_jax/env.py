@@ -272,7 +272,7 @@ class TouchEnv:
         diff = curriculum.difficulty(self.levels, info["task_level"])
         tol = diff.tolerance_mm if cfg.target.tolerance_mm is None else cfg.target.tolerance_mm
         t = self._touch(tip, info, tol)
-        ev = self._events(t, info, tip, tol)
+        ev = self._events(t, info, tip, tol, diff.stage)
 
         # reward terms
         goal_world = self._goal_world(info, ev["phase"])
@@ -284,6 +284,9 @@ class TouchEnv:
         raw = reward.terms(dist, act_free, ev["wrong_contact"], jerk, cfg.reward)
         shaping, weighted, worst = reward.combine(raw, diff.stage, self.weights, self.scale)
         steps_left = (self.n_steps - (info["step"] + 1)).astype(jnp.float32)
+        # (a wrong touch-down that ends the tap, end_on_wrong_touch, is charged the terminal
+        # -1000 only: charging the skipped steps too would make touching down riskier than
+        # timing out)
         early_fail = ev["oob"] | ev["swipe_broken"] | ~finite
         terminal = cfg.reward.terminal * (ev["success"].astype(jnp.float32)
                                           - (ev["failure"] | ~finite).astype(jnp.float32))
@@ -338,9 +341,14 @@ class TouchEnv:
         return touch.sense(tip, self.config.scene.fingertip_radius, self.screen, info["contact"],
                            info["target_mm"], radius, self.config.touch_threshold_mm, xp=jnp)
 
-    def _events(self, t: touch.Touch, info, tip, tol):
+    def _events(self, t: touch.Touch, info, tip, tol, stage):
+        # the training variant ending a tap at a wrong touch-down counts from stage 2, where the
+        # wrong-contact term does; off (the paper's task) it adds nothing to the graph
+        end_wrong = False
+        if self.operator == "tap" and self.config.reward.get("end_on_wrong_touch", False):
+            end_wrong = stage >= 2
         return task_events(self.operator, t, info, touch.to_phone(tip, self.screen, jnp), tol,
-                           self.n_steps, self.config.bounds, xp=jnp)
+                           self.n_steps, self.config.bounds, xp=jnp, end_on_wrong_down=end_wrong)
 
     def _goal_world(self, info, phase):
         return goal_world(info, phase, self.screen, xp=jnp)

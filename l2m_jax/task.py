@@ -76,11 +76,14 @@ def swipe_start_bounds(room, unit, length, xp=np):
     return -room + xp.maximum(-unit * length, 0.0), room - xp.maximum(unit * length, 0.0)
 
 
-def task_events(operator, t: touch.Touch, info, tip_phone, tol, n_steps, bounds, xp=np):
+def task_events(operator, t: touch.Touch, info, tip_phone, tol, n_steps, bounds, xp=np,
+                end_on_wrong_down=False):
     """Task events of one step from the touch reading: success, failure, wrong contact, phase.
 
     ``info`` needs ``step`` (before this step), ``phase``, ``errors``, ``width_mm``, ``end_mm``;
-    ``tip_phone`` is the fingertip in the phone frame (m)."""
+    ``tip_phone`` is the fingertip in the phone frame (m). ``end_on_wrong_down`` (a training
+    variant, not the paper's task: docs/training.md) makes a touch-down off the target a
+    failure, so that only a first touch-down on the target succeeds."""
     step = info["step"] + 1
     timeout = step >= n_steps
     oob = xp.any(xp.abs(tip_phone) > xp.asarray(bounds))
@@ -101,7 +104,7 @@ def task_events(operator, t: touch.Touch, info, tip_phone, tol, n_steps, bounds,
         wrong_contact = xp.zeros((), bool)
         wrong_down = t.down & (t.state == touch.ELSEWHERE) & (info["phase"] == 0)
     success = success & ~oob
-    failure = ~success & (timeout | oob | broken)
+    failure = ~success & (timeout | oob | broken | (end_on_wrong_down & wrong_down))
     return {"success": success, "failure": failure, "timeout": timeout & ~success,
             "oob": oob, "swipe_broken": broken, "wrong_contact": wrong_contact,
             "wrong_down": wrong_down, "errors": info["errors"] + wrong_down.astype(xp.int32),

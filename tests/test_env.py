@@ -123,6 +123,36 @@ def test_out_of_bounds_ends_with_failure(tap_env, batched):
     assert bool(ev["oob"]) and bool(ev["failure"]) and not bool(ev["success"])
 
 
+def test_wrong_touch_down_ends_a_tap_only_when_asked(tap_env, batched):
+    """``end_on_wrong_touch`` (training variant): a touch-down off the target fails the tap; a
+    touch-down on it still succeeds; without the option the wrong one is counted, not ended."""
+    from l2m_jax import env as env_lib
+    reset, _ = batched
+    state = reset(jax.random.split(jax.random.PRNGKey(8), BATCH))
+    info = jax.tree_util.tree_map(lambda x: x[0], state.info)
+    info = {**info, "target_mm": jnp.array([-20.0, 0.0]), "width_mm": jnp.float32(10.0),
+            "contact": jnp.bool_(False)}
+
+    def touch_down_at(x_mm, end):
+        # the fingertip's underside 0.2 mm above the screen at (x_mm, 0): within the threshold
+        tip = jnp.asarray(touch.to_world(np.array([x_mm / 1000, 0.0, 0.0062]), tap_env.screen),
+                          jnp.float32)
+        t = touch.sense(tip, 0.006, tap_env.screen, info["contact"], info["target_mm"], 5.0,
+                        xp=jnp)
+        assert bool(t.down)
+        return env_lib.task_events("tap", t, info, touch.to_phone(tip, tap_env.screen, jnp), 0.0,
+                                   tap_env.n_steps, tap_env.config.bounds, xp=jnp,
+                                   end_on_wrong_down=end)
+
+    wrong = touch_down_at(20.0, False)
+    assert bool(wrong["wrong_down"]) and not bool(wrong["failure"]) and int(wrong["errors"]) == 1
+    wrong = touch_down_at(20.0, jnp.bool_(True))
+    assert bool(wrong["failure"]) and not bool(wrong["success"]) and not bool(wrong["timeout"])
+    right = touch_down_at(-20.0, jnp.bool_(True))
+    assert bool(right["success"]) and not bool(right["failure"])
+    assert not bool(touch_down_at(20.0, jnp.bool_(False))["failure"])   # stage 1: off
+
+
 def test_observation_layout(tap_env, batched):
     reset, _ = batched
     state = reset(jax.random.split(jax.random.PRNGKey(7), BATCH))
