@@ -272,12 +272,18 @@ def test_widened_networks_start_out_as_the_run_they_come_from():
         run_lib.widen_observation((norm, pol, val), here, there)
 
 
-def test_a_run_saved_before_the_goal_offset_resumes_without_it_only():
+def test_a_run_saved_before_an_entry_existed_resumes_without_it_only():
     from l2m_jax.train import run as run_lib
     old = {"operator": "tap", "obs_time": True}          # a config saved before the entry existed
     assert run_lib.resume_changes(old, {**old, "obs_goal_offset": False}) == []
     with pytest.raises(ValueError, match="obs_goal_offset: False -> True"):
         run_lib.resume_changes(old, {**old, "obs_goal_offset": True})
+    old = {"operator": "tap", "reward": {"style": "accurate"}}   # saved before end_on_wrong_touch
+    new = {"operator": "tap", "reward": {"style": "accurate", "end_on_wrong_touch": False}}
+    assert run_lib.resume_changes(old, new) == []
+    new["reward"]["end_on_wrong_touch"] = True
+    with pytest.raises(ValueError, match="reward.end_on_wrong_touch: False -> True"):
+        run_lib.resume_changes(old, new)
 
 
 def test_learning_rate_schedule_with_and_without_a_late_start():
