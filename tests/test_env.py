@@ -150,7 +150,18 @@ def test_wrong_touch_down_ends_a_tap_only_when_asked(tap_env, batched):
     assert bool(wrong["failure"]) and not bool(wrong["success"]) and not bool(wrong["timeout"])
     right = touch_down_at(-20.0, jnp.bool_(True))
     assert bool(right["success"]) and not bool(right["failure"])
-    assert not bool(touch_down_at(20.0, jnp.bool_(False))["failure"])   # stage 1: off
+
+    # the environment applies it from curriculum stage 2 on, and only when configured
+    import types
+    tip = jnp.asarray(touch.to_world(np.array([0.02, 0.0, 0.0062]), tap_env.screen), jnp.float32)
+    t = touch.sense(tip, 0.006, tap_env.screen, False, info["target_mm"], 5.0, xp=jnp)
+    for on, stage, fails in ((True, 1, False), (True, 2, True), (True, 3, True), (False, 3, False)):
+        cfg = env_lib.default_config()
+        cfg.reward.end_on_wrong_touch = on
+        env_like = types.SimpleNamespace(operator="tap", config=cfg, screen=tap_env.screen,
+                                         n_steps=tap_env.n_steps)
+        ev = env_lib.TouchEnv._events(env_like, t, info, tip, 0.0, jnp.int32(stage))
+        assert bool(ev["failure"]) == fails, (on, stage)
 
 
 def test_observation_layout(tap_env, batched):
