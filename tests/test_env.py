@@ -133,13 +133,17 @@ def test_wrong_touch_down_ends_a_tap_only_when_asked(tap_env, batched):
     info = {**info, "target_mm": jnp.array([-20.0, 0.0]), "width_mm": jnp.float32(10.0),
             "contact": jnp.bool_(False)}
 
-    def touch_down_at(x_mm, end):
+    def sensed_at(x_mm):
         # the fingertip's underside 0.2 mm above the screen at (x_mm, 0): within the threshold
         tip = jnp.asarray(touch.to_world(np.array([x_mm / 1000, 0.0, 0.0062]), tap_env.screen),
                           jnp.float32)
         t = touch.sense(tip, 0.006, tap_env.screen, info["contact"], info["target_mm"], 5.0,
                         xp=jnp)
         assert bool(t.down)
+        return tip, t
+
+    def touch_down_at(x_mm, end):
+        tip, t = sensed_at(x_mm)
         return env_lib.task_events("tap", t, info, touch.to_phone(tip, tap_env.screen, jnp), 0.0,
                                    tap_env.n_steps, tap_env.config.bounds, xp=jnp,
                                    end_on_wrong_down=end)
@@ -153,8 +157,7 @@ def test_wrong_touch_down_ends_a_tap_only_when_asked(tap_env, batched):
 
     # the environment applies it from curriculum stage 2 on, and only when configured
     import types
-    tip = jnp.asarray(touch.to_world(np.array([0.02, 0.0, 0.0062]), tap_env.screen), jnp.float32)
-    t = touch.sense(tip, 0.006, tap_env.screen, False, info["target_mm"], 5.0, xp=jnp)
+    tip, t = sensed_at(20.0)
     for on, stage, fails in ((True, 1, False), (True, 2, True), (True, 3, True), (False, 3, False)):
         cfg = env_lib.default_config()
         cfg.reward.end_on_wrong_touch = on
