@@ -33,6 +33,10 @@ def parser(name: str, doc: str, styles=STYLES, runs=200) -> argparse.ArgumentPar
     p.add_argument("--posture", choices=("flat", "handheld"), default="flat")
     p.add_argument("--checkpoints", type=Path, default=PACKAGE_CHECKPOINTS)
     p.add_argument("--out", type=Path, default=Path("out") / name, help="output folder")
+    p.add_argument("--actions", choices=("deterministic", "sampled"), default="deterministic",
+                   help="deterministic (the default, as synthesis acts) or sampled: each action "
+                        "drawn from the policy's tanh-Gaussian as in training, a diagnostic of "
+                        "how the exploring policy differs from the one evaluated")
     return p
 
 
@@ -50,8 +54,16 @@ def runners(args, operators=("tap",)) -> tuple[dict, dict]:
             missing[style] = str(e)
             print(f"skipping style {style}: {e}", file=sys.stderr)
             continue
-        out[style] = Runner(pols)
+        out[style] = Runner({op: acting(args, pol, STYLES.index(style), i)
+                             for i, (op, pol) in enumerate(pols.items())})
     return out, missing
+
+
+def acting(args, pol: policy_lib.Policy, *stream: int) -> policy_lib.Policy:
+    """The policy as ``--actions`` asks: itself, or sampling with its own seeded stream."""
+    if getattr(args, "actions", "deterministic") == "sampled":
+        return pol.sampling([args.seed, *stream])
+    return pol
 
 
 def tap_from(runner: Runner, rng, start_mm, target_mm, width_mm, start_width_mm=14.0,
@@ -97,6 +109,7 @@ def provenance(runners_: dict) -> dict:
         commit = "unknown"
     return {"commit": commit, "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             "checkpoints": {s: {"path": _main_policy(r).path,
+                                "actions": _main_policy(r).actions,
                                 "record": _main_policy(r).meta.get("record", {})}
                             for s, r in runners_.items()}}
 

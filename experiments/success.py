@@ -51,7 +51,7 @@ def main(argv=None) -> int:
             swipe_missing = str(e)
             print(f"skipping swipes: {e}", file=sys.stderr)
         else:
-            runner = Runner({"swipe": pol})
+            runner = Runner({"swipe": C.acting(args, pol, len(C.STYLES))})
             runners["swipe"] = runner
             for start in ("rest", "chained"):
                 d = evaluate.swipe_success(runner, args.runs, seed=args.seed,

@@ -46,18 +46,31 @@ def forward(layers, obs_mean, obs_std, obs, action_size: int, xp=np):
     return xp.tanh(network_output(layers, obs_mean, obs_std, obs, xp)[..., :action_size])
 
 
-def sample_jax(layers, obs_mean, obs_std, obs, action_size: int, key, min_std: float = 1e-3):
+MIN_STD = 1e-3   # Brax's NormalTanhDistribution: scale = softplus(raw) + min_std
+
+
+def loc_scale(x, action_size: int, xp=np, min_std: float = MIN_STD):
+    """The network output ``[loc, raw scale]`` -> the tanh-Gaussian's ``(loc, scale)``, as in
+    Brax (``scale = softplus(raw) + min_std``)."""
+    raw = x[..., action_size:]
+    softplus = xp.logaddexp(0.0, raw)        # log(1 + e^raw), overflow-free in numpy and JAX
+    return x[..., :action_size], softplus + min_std
+
+
+def sample_jax(layers, obs_mean, obs_std, obs, action_size: int, key, min_std: float = MIN_STD):
     """An action drawn as in training (Brax's tanh-Gaussian: ``scale = softplus(s) + min_std``),
     in JAX: for diagnostics that need the exploring policy, not the deterministic one."""
     import jax
     import jax.numpy as jnp
-    x = network_output(layers, obs_mean, obs_std, obs, jnp)
-    loc, scale = x[..., :action_size], jax.nn.softplus(x[..., action_size:]) + min_std
+    loc, scale = loc_scale(network_output(layers, obs_mean, obs_std, obs, jnp), action_size,
+                           jnp, min_std)
     return jnp.tanh(loc + scale * jax.random.normal(key, loc.shape))
 
 
 class Policy:
     """A deterministic policy evaluated with numpy."""
+
+    actions = "deterministic"
 
     def __init__(self, meta: dict, obs_mean, obs_std, layers, path: str | None = None):
         self.meta = meta
@@ -74,11 +87,37 @@ class Policy:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Action(s) in [-1, 1] for observation(s) of shape (..., obs_size)."""
+        return forward(self.layers, self.obs_mean, self.obs_std, self._checked(obs),
+                       self.action_size)
+
+    def _checked(self, obs) -> np.ndarray:
         obs = np.asarray(obs, np.float32)
         if obs.shape[-1] != self.obs_size:
             raise PolicyError(f"observation has {obs.shape[-1]} values; policy "
                               f"{self.path or ''} expects {self.obs_size}")
-        return forward(self.layers, self.obs_mean, self.obs_std, obs, self.action_size)
+        return obs
+
+    def sampling(self, seed) -> "SampledPolicy":
+        """The same network acting as it explored in training: each action drawn from its
+        tanh-Gaussian (numpy ``default_rng(seed)``). A diagnostic: evaluation and synthesis use
+        the deterministic action."""
+        return SampledPolicy(self.meta, self.obs_mean, self.obs_std, self.layers, self.path,
+                             seed=seed)
+
+
+class SampledPolicy(Policy):
+    """A policy whose actions are drawn as in training, ``tanh(loc + scale * z)``."""
+
+    actions = "sampled"
+
+    def __init__(self, meta, obs_mean, obs_std, layers, path=None, *, seed=0):
+        super().__init__(meta, obs_mean, obs_std, layers, path)
+        self.rng = np.random.default_rng(seed)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        x = network_output(self.layers, self.obs_mean, self.obs_std, self._checked(obs))
+        loc, scale = loc_scale(x, self.action_size)
+        return np.tanh(loc + scale * self.rng.standard_normal(loc.shape)).astype(np.float32)
 
 
 def export(path: str | Path, normalizer, policy_params, env_config: dict, obs_layout: dict,
