@@ -63,6 +63,53 @@ def test_window_moves_exactly_when_the_rule_says():
     assert c.level == 1 and c.history == []
 
 
+def test_window_waits_after_a_reset_and_after_each_move():
+    """The switch rule counts nothing for ``settle_steps`` per-environment steps after a reset
+    and again after each move: the episodes ended by then are the quick ones."""
+    c = ppo.Curriculum(level=0, n_levels=3, threshold=0.9, min_episodes=100, window=200,
+                       settle_steps=100)
+    c.restart()
+    assert not c.update(100, 100, steps=60) and c.history == []      # 60 of 100 steps
+    assert not c.update(100, 100, steps=60) and c.history == []      # 120: straddles the end
+    assert c.update(100, 100, steps=60) and c.level == 1             # counted, and moves
+    assert c.wait == 100 and c.history == []                         # waits again
+    assert not c.update(100, 100, steps=60) and c.level == 1
+
+
+def test_settling_keeps_quick_successes_from_moving_the_level():
+    """Why the wait: episodes begun together at a reset, 80 % of them successes that end early,
+    the rest timeouts at the limit. Counted from the reset, the window reads well above 0.8
+    until the limit (and moves a 0.9 threshold); after two limits it reads the true rate."""
+    rng = np.random.default_rng(0)
+    n_envs, limit, per_update = 512, 250, 20
+
+    def episode(n):
+        success = rng.random(n) < 0.8
+        return success, np.where(success, rng.integers(10, 60, n), limit)
+
+    ok, end = episode(n_envs)
+    reads = {}
+    for settle in (0, 2 * limit):
+        c = ppo.Curriculum(level=0, n_levels=2, threshold=0.9, min_episodes=256,
+                           window=2048, settle_steps=settle)
+        c.restart()
+        ok_, end_ = ok.copy(), end.copy()
+        moved_at = None
+        for t in range(per_update, 6 * limit, per_update):
+            s = n = 0
+            while np.any(done := end_ <= t):
+                s, n = s + int(ok_[done].sum()), n + int(done.sum())
+                ok_[done], more = episode(int(done.sum()))
+                end_[done] += more
+            if c.update(s, n, steps=per_update) and moved_at is None:
+                moved_at = t
+            reads[settle, t] = c.rate()
+        reads[settle] = moved_at
+    assert reads[0] is not None and reads[0] < limit        # moved on the quick successes
+    assert reads[2 * limit] is None                         # the settled rule did not
+    assert abs(reads[2 * limit, 6 * limit - per_update] - 0.8) < 0.03
+
+
 def test_difficulty_is_data(easy):
     env, _, _ = easy
     d0 = curriculum.difficulty(env.levels, 0)

@@ -299,6 +299,16 @@ def set_level(env_state, level: int):
     return env_state.replace(info=info)
 
 
+# The switch rule waits this many episode limits after the environments are reset (a fresh run,
+# a resumed one, a fine-tune) and after each move. Before every episode begun at the reset has
+# ended, the ended ones are a biased sample: quick successes first (a resumed run at 0.80 reads
+# ~0.95 for its first half-limit), then the timeouts together (below the true rate, for about
+# another half-limit). Two limits let both pass. Before this rule (2026-12-17), the swipe run's
+# resume of 2026-12-16 moved from level 1, at 0.90 success, to 2 in its second iteration
+# (docs/training.md, Curriculum).
+SETTLE_EPISODE_LIMITS = 2
+
+
 @dataclasses.dataclass
 class Curriculum:
     """Host-side window of (successes, episodes) and the current level."""
@@ -309,8 +319,23 @@ class Curriculum:
     min_episodes: int
     window: int
     history: list = dataclasses.field(default_factory=list)
+    settle_steps: int = 0     # per-environment steps to wait after a reset or a move
+    wait: int = 0             # of which still to wait
 
-    def update(self, successes: float, episodes: float) -> bool:
+    def restart(self) -> None:
+        """The environments have just been reset, or the level has just moved: wait
+        ``settle_steps`` before counting. Until the episodes begun then have all ended, the ones
+        that have are the quick ones (mostly successes), and after a reset the timeouts then end
+        all at once; counted, they would move the level on a success rate the policy does not
+        have (:data:`SETTLE_EPISODE_LIMITS`)."""
+        self.wait = self.settle_steps
+
+    def update(self, successes: float, episodes: float, steps: int = 0) -> bool:
+        """Count one update's episodes (``steps``: the env steps each environment took in it)
+        and apply the switch rule; True if the level moved."""
+        if self.wait > 0:
+            self.wait -= steps
+            return False
         self.history.append((float(successes), float(episodes)))
         while len(self.history) > 1 and sum(n for _, n in self.history[1:]) >= self.window:
             self.history.pop(0)
@@ -321,6 +346,7 @@ class Curriculum:
         if bool(moved):
             self.level = int(new)
             self.history = []
+            self.restart()       # the new level's first episodes are again the quick ones
         return bool(moved)
 
     def rate(self) -> float:
@@ -353,7 +379,8 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
     cur = Curriculum(level=int(env_cfg.curriculum.start_level), n_levels=len(env.levels),
                      threshold=float(env_cfg.curriculum.threshold),
                      min_episodes=int(env_cfg.curriculum.min_episodes),
-                     window=int(cfg.curriculum_window))
+                     window=int(cfg.curriculum_window),
+                     settle_steps=SETTLE_EPISODE_LIMITS * int(env.n_steps))
     ts = trainer.init_state(cfg.seed)
     iterations, wall_before, steps_before = 0, 0.0, 0
     manager = ckpt.manager(run_dir / "checkpoints")
@@ -377,6 +404,8 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
 
     key_env = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), 1_000_003 + iterations)
     env_state = trainer.reset_envs(key_env, cur.level)
+    cur.restart()
+    steps_per_env = cfg.iterations_per_call * trainer.steps_per_iter // cfg.num_envs
     log = ckpt.MetricsLog(run_dir)
     t0 = time.time()
     last_log = last_ckpt = t0
@@ -401,7 +430,7 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
         ts, env_state, m = trainer.train_fn(ts, env_state)
         m = jax.device_get(m)
         iterations += cfg.iterations_per_call
-        moved = cur.update(m["level_successes"], m["level_episodes"])
+        moved = cur.update(m["level_successes"], m["level_episodes"], steps_per_env)
         if moved:
             env_state = set_level(env_state, cur.level)
         window.add(m, cfg.iterations_per_call * trainer.steps_per_iter)
