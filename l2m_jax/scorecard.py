@@ -4,7 +4,7 @@ The evaluation experiments (``python -m experiments.success``, ``fitts``, ``endp
 ``velocity``, ``effort``, each with ``--posture handheld`` where it applies) write one JSON per
 study; :func:`scorecard` reads them and returns one :class:`Check` per bar and operator: the
 measured value, the bar, and whether it is met (``None``: the study or the operator is not
-there, so nothing is claimed). The bars are those of the project's operator issue and the
+there, or the study ran fewer than the protocol's 200 runs, so nothing is claimed). The bars are those of the project's operator issue and the
 paper's figures (REFERENCE.md, "Evaluation protocol"):
 
 * success >= 98 % on 10 mm targets anywhere on the screen, from rest and chained;
@@ -29,9 +29,10 @@ from __future__ import annotations
 
 import gzip
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
+MIN_RUNS = 200                  # runs per condition of the evaluation protocol
 SUCCESS_BAR = 0.98
 FITTS_R2_BAR = 0.96
 ERROR_TOLERANCE = 0.05          # +- 5 percentage points of the paper's error rate
@@ -69,7 +70,7 @@ class Check:
     criterion: str
     value: str          # what was measured, as text ("n/a" when not measured)
     bar: str
-    met: bool | None    # None: not measured
+    met: bool | None    # None: not judged (not measured, or fewer than MIN_RUNS runs)
     study: str          # the study it was read from
 
 
@@ -233,11 +234,20 @@ def _handheld_checks(res) -> list[Check]:
 
 
 def scorecard(results: dict[str, dict]) -> list[Check]:
-    """Every bar for every operator, from the studies in ``results`` (:func:`load_results`)."""
-    return (_success_checks(results, "success", TAP_STYLES)
-            + _error_checks(results, "endpoints", PAPER_ERROR, lambda s: f"tap_{s}")
-            + _fitts_checks(results) + _velocity_checks(results) + _effort_checks(results)
-            + _swipe_checks(results) + _handheld_checks(results))
+    """Every bar for every operator, from the studies in ``results`` (:func:`load_results`).
+    A study of fewer than MIN_RUNS runs per condition (the protocol's 200) is not judged: its
+    checks keep the value, say how many runs, and are neither met nor missed."""
+    checks = (_success_checks(results, "success", TAP_STYLES)
+              + _error_checks(results, "endpoints", PAPER_ERROR, lambda s: f"tap_{s}")
+              + _fitts_checks(results) + _velocity_checks(results) + _effort_checks(results)
+              + _swipe_checks(results) + _handheld_checks(results))
+    out = []
+    for c in checks:
+        runs = (results.get(c.study) or {}).get("runs")
+        if c.met is not None and runs is not None and runs < MIN_RUNS:
+            c = replace(c, value=f"{c.value} ({runs} runs < {MIN_RUNS})", met=None)
+        out.append(c)
+    return out
 
 
 def study_checkpoints(results: dict[str, dict]) -> dict[str, dict[str, int | None]]:
@@ -264,19 +274,24 @@ def stale(results: dict[str, dict], shipped: dict[str, int | None]) -> list[str]
 
 
 def counts(checks: list[Check]) -> dict[str, int]:
-    return {"met": sum(c.met is True for c in checks), "not_met": sum(c.met is False for c in checks),
-            "not_measured": sum(c.met is None for c in checks), "bars": len(checks)}
+    return {"met": sum(c.met is True for c in checks),
+            "not_met": sum(c.met is False for c in checks),
+            "not_judged": sum(c.met is None for c in checks), "bars": len(checks)}
 
 
 def to_markdown(checks: list[Check]) -> str:
     """The checks as one Markdown table (operator, criterion, value, bar, met)."""
-    mark = {True: "yes", False: "no", None: "not measured"}
+    def mark(c):
+        if c.met is None:
+            return "not measured" if c.value == "n/a" else "too few runs"
+        return "yes" if c.met else "no"
+
     lines = ["| operator | criterion | ours | bar | met? |", "| --- | --- | --- | --- | --- |"]
-    lines += [f"| {c.operator} | {c.criterion} | {c.value} | {c.bar} | {mark[c.met]} |"
+    lines += [f"| {c.operator} | {c.criterion} | {c.value} | {c.bar} | {mark(c)} |"
               for c in checks]
     n = counts(checks)
     lines += ["", f"{n['met']} of {n['bars']} bars met, {n['not_met']} not met, "
-                  f"{n['not_measured']} not measured."]
+                  f"{n['not_judged']} not judged (not measured, or fewer than {MIN_RUNS} runs)."]
     return "\n".join(lines) + "\n"
 
 

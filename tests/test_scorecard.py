@@ -66,7 +66,7 @@ def test_every_bar_met_when_every_figure_passes():
     n = S.counts(checks)
     # 6 tap success, 6 errors, 3 R^2 + 2 Fitts orderings, 3 speed profiles, 2 effort orderings,
     # 10 swipe, handheld 2 success + 2 errors + 1 effort
-    assert n == {"met": 37, "not_met": 0, "not_measured": 0, "bars": 37}
+    assert n == {"met": 37, "not_met": 0, "not_judged": 0, "bars": 37}
 
 
 def test_boundaries_of_the_bars():
@@ -115,8 +115,19 @@ def test_a_missing_study_or_operator_is_not_measured_never_met():
     assert all(c.met is None and c.value == "n/a" for c in checks if c.study == "velocity")
     assert _met(checks, "tap_fast", "success, 10 mm, from rest") is None
     assert _met(checks, "tap_accurate", "success, 10 mm, from rest") is True
-    assert S.counts(checks)["not_measured"] == 3 + 2
+    assert S.counts(checks)["not_judged"] == 3 + 2
     assert "not measured" in S.to_markdown(checks)
+
+
+def test_a_study_of_fewer_runs_than_the_protocol_is_not_judged():
+    docs = _study_docs()
+    docs["fitts"]["runs"] = 20
+    docs["success"]["runs"] = 200
+    checks = S.scorecard(docs)
+    fitts = [c for c in checks if c.study == "fitts"]
+    assert fitts and all(c.met is None and c.value.endswith("(20 runs < 200)") for c in fitts)
+    assert _met(checks, "tap_fast", "success, 10 mm, from rest") is True
+    assert "| too few runs |" in S.to_markdown(checks)
 
 
 def test_stale_names_each_study_that_ran_another_checkpoint():
