@@ -109,13 +109,14 @@ def _get(doc, *keys):
 def _by_width(rows, width_mm: float):
     """The row of a per-width list (``width_mm``) for one width, or None."""
     for r in rows or []:
-        if abs(float(r["width_mm"]) - width_mm) < 1e-6:
+        w = _get(r, "width_mm")
+        if w is not None and abs(float(w) - width_mm) < 1e-6:
             return r
     return None
 
 
-def _at_least(op, criterion, value, bar, study, fmt=_pct, bar_text=None) -> Check:
-    return Check(op, criterion, fmt(value), bar_text or f">= {fmt(bar)}",
+def _at_least(op, criterion, value, bar, study, fmt=_pct) -> Check:
+    return Check(op, criterion, fmt(value), f">= {fmt(bar)}",
                  None if value is None else bool(value >= bar), study)
 
 
@@ -134,7 +135,7 @@ def _error_checks(res, study, paper: dict, op_of) -> list[Check]:
     for s, by_width in paper.items():
         for w, p in sorted(by_width.items()):
             row = _by_width(_get(res.get(study), "error_rates", s), w)
-            v = None if row is None else row["error_rate"]
+            v = _get(row, "error_rate")
             out.append(Check(op_of(s), f"first-touch error, {w:g} mm (paper {_pct(p)})",
                              _pct(v), f"{_pct(max(p - ERROR_TOLERANCE, 0))} - "
                              f"{_pct(p + ERROR_TOLERANCE)}",
@@ -155,15 +156,18 @@ def _fitts_checks(res) -> list[Check]:
         v = _get(fitts, "fits", s, "r2")
         out.append(_at_least(f"tap_{s}", "Fitts R^2, 4-14 mm", v, FITTS_R2_BAR, "fitts",
                              fmt=lambda x: "n/a" if x is None else f"{x:.3f}"))
-    mts = {s: {float(c["width_mm"]): c["mt_mean_s"] for c in _get(fitts, "fits", s, "conditions")
-               or []} for s in TAP_STYLES}
+    mts = {s: {float(c["width_mm"]): c["mt_mean_s"]
+               for c in _get(fitts, "fits", s, "conditions") or []
+               if _get(c, "width_mm") is not None and _get(c, "mt_mean_s") is not None}
+           for s in TAP_STYLES}
     widths = sorted(set.intersection(*(set(m) for m in mts.values()))) if all(mts.values()) else []
     ok = [w for w in widths if _ordered([mts[s][w] for s in TAP_STYLES], increasing=False)]
     out.append(Check("taps", "Fitts MT accurate > normal > fast at every size",
                      f"at {len(ok)} of {len(widths)} sizes" if widths else "n/a",
                      "every size", (len(ok) == len(widths)) if widths else None, "fitts"))
     e4 = [_by_width(_get(fitts, "errors", s), 4.0) for s in TAP_STYLES]
-    e4 = None if None in e4 else [r["error_rate"] for r in e4]
+    e4 = [_get(r, "error_rate") for r in e4]
+    e4 = None if None in e4 else e4
     out.append(Check("taps", "Fitts 4 mm error accurate < normal < fast",
                      "n/a" if e4 is None else " / ".join(_pct(x) for x in e4),
                      "increasing", None if e4 is None else _ordered(e4, increasing=True),

@@ -116,6 +116,8 @@ def test_a_missing_study_or_operator_is_not_measured_never_met():
     assert _met(checks, "tap_fast", "success, 10 mm, from rest") is None
     assert _met(checks, "tap_accurate", "success, 10 mm, from rest") is True
     assert S.counts(checks)["not_judged"] == 3 + 2
+    del docs["endpoints"]["error_rates"]["normal"][0]["error_rate"]       # a row without its rate
+    assert _met(S.scorecard(docs), "tap_normal", "first-touch error, 4 mm") is None
     assert "not measured" in S.to_markdown(checks)
 
 
