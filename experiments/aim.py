@@ -3,7 +3,9 @@ button and a target anywhere on the screen, each pair is tapped once with the mo
 (the policy's aim: the offset of its first touch-down from the target) and ``--repeats`` times
 with it on; per style and button size it reports the error rate without noise, with noise, and
 with the noise alone (each noisy touch-down measured from the same pair's noise-free one, as if
-the policy aimed exactly), with Wilson 95 % intervals.
+the policy aimed exactly), with Wilson 95 % intervals; and, for the noise-free misses that
+still succeed, how they were corrected (steps to the successful touch-down, the touch-downs on
+the way, how high the fingertip lifted, how far it slid on the glass).
 
     python -m experiments.aim [--styles accurate normal fast] [--pairs 100] [--repeats 10]
         [--sizes 4 10]
@@ -64,11 +66,34 @@ def wrong_contact_bouts(contact_state) -> list[int]:
     return out + ([n] if n else [])
 
 
+def correction(traj, first_down: int, tip_radius_m: float) -> dict | None:
+    """How a tap that missed on its first touch-down (control step ``first_down``) still
+    succeeded: control steps from that touch-down to the successful one (the run's last: the
+    runner stops at success), the touch-downs from the first to it, the highest the fingertip
+    rose above the screen in between (mm; the sensor counts contact within 0.5 mm, so a lift of
+    a few mm is a tap, not a bounce along the glass), and the distance the contact point slid
+    while in contact. None when no later touch-down succeeded."""
+    downs = np.flatnonzero(traj.touch_down)
+    downs = downs[downs >= first_down]
+    if len(downs) < 2:
+        return None
+    seg = slice(first_down, int(downs[-1]) + 1)
+    height = (traj.tip_phone[seg, 2] - tip_radius_m) * 1000.0
+    pts = traj.point_mm[seg]
+    step = np.hypot(*np.diff(pts, axis=0).T)                 # NaN across steps out of contact
+    return {"steps": int(downs[-1]) - first_down, "touchdowns": int(len(downs)),
+            "max_lift_mm": float(height.max()), "slide_mm": float(np.nansum(step))}
+
+
 def _strike_speed(res: dict, dt: float) -> float:
     """Speed (m/s) along the screen's plane over the control step that ended in touch-down."""
     k = res["contact_step"]
     tip = res["traj"].tip_phone
     return float(np.hypot(*(tip[k, :2] - tip[k - 1, :2])) / dt) if k >= 1 else None
+
+
+def _median(rows: list[dict], key: str) -> float | None:
+    return float(np.median([r[key] for r in rows])) if rows else None
 
 
 def _pct(rate: dict) -> str:
@@ -109,6 +134,8 @@ def aim_study(runner, pairs, width_mm: float, repeats: int, rng) -> dict:
         pts = np.asarray(pts).reshape(-1, 2)
         strike = _strike_speed(free, runner.config.ctrl_dt) if has_aim else None
         bouts = wrong_contact_bouts(free["traj"].contact_state) if free else []
+        fix = (correction(free["traj"], free["contact_step"], runner.scene_config.fingertip_radius)
+               if has_aim and not free["hit"] and free["success"] else None)
         rows.append({"start_mm": start, "target_mm": target,
                      "aim": ("ok" if has_aim else
                              "start tap failed" if free is None else "no touch-down"),
@@ -118,6 +145,7 @@ def aim_study(runner, pairs, width_mm: float, repeats: int, rng) -> dict:
                      "noise_free_wrong_contact_steps": bouts,
                      "noise_free_success": bool(free["success"]) if free else None,
                      "noise_free_errors": int(free["errors"]) if free else None,
+                     "noise_free_correction": fix,
                      "noisy_touchdowns": len(pts),
                      "noisy_mean_offset_mm": (pts.mean(0) - target).tolist() if len(pts) else None,
                      "noisy_sd_mm": pts.std(0).tolist() if len(pts) > 1 else None})
@@ -127,6 +155,7 @@ def aim_study(runner, pairs, width_mm: float, repeats: int, rng) -> dict:
     sds = np.array([r["noisy_sd_mm"] for r in rows if r["noisy_sd_mm"] is not None]).reshape(-1, 2)
     missed = [r for r in aimed if not r["aim_hit"]]
     all_bouts = [b for r in rows for b in r["noise_free_wrong_contact_steps"]]
+    fixes = [r["noise_free_correction"] for r in missed if r["noise_free_correction"]]
     speeds = [r["strike_planar_speed_m_s"] for r in aimed
               if r["strike_planar_speed_m_s"] is not None]
     both = [(r["strike_planar_speed_m_s"], float(np.hypot(*r["noisy_sd_mm"]))) for r in aimed
@@ -146,6 +175,12 @@ def aim_study(runner, pairs, width_mm: float, repeats: int, rng) -> dict:
             "noise_sd_mm_median_xy": np.median(sds, axis=0).tolist() if len(sds) else None,
             "noise_free_misses_still_succeeding": sum(r["noise_free_success"] for r in missed),
             "noise_free_misses": len(missed),
+            "correction_steps_median": _median(fixes, "steps"),
+            "correction_touchdowns_median": _median(fixes, "touchdowns"),
+            "correction_max_lift_mm_median": _median(fixes, "max_lift_mm"),
+            "correction_slide_mm_median": _median(fixes, "slide_mm"),
+            "corrections": len(fixes),
+            "corrections_lifting_under_2mm": sum(f["max_lift_mm"] < 2.0 for f in fixes),
             "strike_planar_speed_m_s_median": float(np.median(speeds)) if speeds else None,
             "spearman_scatter_vs_strike_speed": rho,
             "noise_free_wrong_contacts": len(all_bouts),
@@ -183,7 +218,12 @@ def main(argv=None) -> int:
                 + f"; strikes at {_speed(d['strike_planar_speed_m_s_median'])} along the screen"
                 + ("" if d["spearman_scatter_vs_strike_speed"] is None else
                    f" (scatter vs strike speed: Spearman "
-                   f"{d['spearman_scatter_vs_strike_speed']:.2f})"))
+                   f"{d['spearman_scatter_vs_strike_speed']:.2f})")
+                + ("" if d["correction_steps_median"] is None else
+                   f"; misses corrected in {d['correction_steps_median']:.0f} steps by lifting "
+                   f"{d['correction_max_lift_mm_median']:.1f} mm (medians; "
+                   f"{d['corrections_lifting_under_2mm']} of "
+                   f"{d['corrections']} under 2 mm)"))
             print(lines[-1], flush=True)
     plt = C.plt()
     styles = list(out)

@@ -165,6 +165,12 @@ def test_aim_separates_the_policy_aim_from_the_motor_noise(tmp_path):
     assert all(r["noisy_sd_mm"] == [0.0, 0.0] for r in quiet["runs"])
     assert np.allclose([r["noisy_mean_offset_mm"] for r in quiet["runs"]],
                        [r["aim_offset_mm"] for r in quiet["runs"]])
+    for r in quiet["runs"]:          # a correction exactly for the misses that still succeed
+        fix = r["noise_free_correction"]
+        assert (fix is not None) == (r["aim_hit"] is False and r["noise_free_success"])
+        assert fix is None or (fix["steps"] >= 1 and fix["touchdowns"] >= 2)
+    assert quiet["corrections"] == sum(r["noise_free_correction"] is not None
+                                       for r in quiet["runs"])
     runner.config.noise.enabled = True
     noisy = aim.aim_study(runner, pairs[:1], 4.0, 6, np.random.default_rng(0))
     assert noisy["runs"][0]["aim_offset_mm"] == quiet["runs"][0]["aim_offset_mm"]
@@ -174,6 +180,28 @@ def test_aim_separates_the_policy_aim_from_the_motor_noise(tmp_path):
     doc = json.loads((tmp_path / "aim.json").read_text())
     assert rc == 0 and (tmp_path / "aim.png").exists() and len(doc["studies"]["accurate"]) == 1
     assert "normal" not in doc["studies"] or doc["studies"]["normal"][0]["pairs"] == 1
+
+
+def test_aim_correction_measures_the_way_from_a_missed_touch_down_to_the_successful_one():
+    from types import SimpleNamespace
+
+    from experiments import aim
+    r = 0.006                                         # fingertip radius (m)
+    # steps: 0 air, 1 down (miss), 2 slide 3 mm, 3-4 lift 4 mm, 5 down, 6 up, 7 down (success)
+    lift_mm = np.array([5.0, 0.0, 0.0, 2.0, 4.0, 0.0, 1.0, 0.0])
+    tip = np.zeros((8, 3))
+    tip[:, 2] = r + lift_mm / 1000
+    pts = np.full((8, 2), np.nan)
+    pts[[1, 2, 5, 7]] = [[0, 0], [0, 3], [0, 5], [0, 6]]
+    down = np.zeros(8, bool)
+    down[[1, 5, 7]] = True
+    traj = SimpleNamespace(touch_down=down, tip_phone=tip, point_mm=pts)
+    fix = aim.correction(traj, 1, r)
+    assert fix["steps"] == 6 and fix["touchdowns"] == 3
+    assert fix["max_lift_mm"] == pytest.approx(4.0)
+    assert fix["slide_mm"] == pytest.approx(3.0)      # only steps in contact on both ends
+    down[[5, 7]] = False
+    assert aim.correction(traj, 1, r) is None         # no later touch-down
 
 
 def test_aim_movement_frame_measures_along_and_across_the_movement():
