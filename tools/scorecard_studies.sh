@@ -8,7 +8,7 @@
 # RESULTS folder scores a candidate before it ships; styles without a checkpoint are skipped.
 set -eu
 ck=${1:-checkpoints}; res=${2:-docs/results}; runs=${3:-200}
-styles=$(for s in accurate normal fast; do [ -f "$ck/tap_$s.npz" ] && echo $s; done)
+styles=$(for s in accurate normal fast; do if [ -f "$ck/tap_$s.npz" ]; then echo $s; fi; done)
 [ -n "$styles" ] || { echo "scorecard_studies.sh: no tap_*.npz in $ck" >&2; exit 1; }
 flat="--checkpoints $ck --runs $runs --styles $styles"
 hand="--checkpoints $ck --runs $runs --styles normal --posture handheld"
