@@ -4,8 +4,9 @@ The evaluation experiments (``python -m experiments.success``, ``fitts``, ``endp
 ``velocity``, ``effort``, each with ``--posture handheld`` where it applies) write one JSON per
 study; :func:`scorecard` reads them and returns one :class:`Check` per bar and operator: the
 measured value, the bar, and whether it is met (``None``: the study or the operator is not
-there, or the study ran fewer than the protocol's 200 runs, so nothing is claimed). The bars are those of the project's operator issue and the
-paper's figures (REFERENCE.md, "Evaluation protocol"):
+there, or the study ran fewer than the protocol's 200 runs, so nothing is claimed). The bars
+are those of the project's operator issue and the paper's figures (REFERENCE.md, "Evaluation
+protocol"):
 
 * success >= 98 % on 10 mm targets anywhere on the screen, from rest and chained;
 * Fitts (4-14 mm): R^2 >= 0.96 per tap style; mean MT accurate > normal > fast at every size;
@@ -181,8 +182,9 @@ def _velocity_checks(res) -> list[Check]:
     for s in TAP_STYLES:
         corr = _get(res.get("velocity"), "styles", s, "min_jerk_corr_median")
         peak = _get(res.get("velocity"), "styles", s, "peak_time_fraction_median")
-        value = "n/a" if corr is None else f"corr {corr:.2f}, peak at {peak:.2f}"
-        met = None if corr is None else bool(corr >= MIN_JERK_CORR_BAR and lo <= peak <= hi)
+        have = corr is not None and peak is not None
+        value = f"corr {corr:.2f}, peak at {peak:.2f}" if have else "n/a"
+        met = bool(corr >= MIN_JERK_CORR_BAR and lo <= peak <= hi) if have else None
         out.append(Check(f"tap_{s}", "speed profile bell-shaped (minimum-jerk-like)", value,
                          f"corr >= {MIN_JERK_CORR_BAR:g}, peak at {lo:g}-{hi:g}", met,
                          "velocity"))
@@ -201,8 +203,9 @@ def _effort_checks(res) -> list[Check]:
     for i, (what, increasing, sign) in enumerate((("peak", True, "<"), ("total", False, ">"))):
         vals = [med[s][i] for s in TAP_STYLES] if have else None
         unit = "%/s" if what == "peak" else "%"
+        value = "n/a" if vals is None else " / ".join(f"{v:.2f}" for v in vals) + f" {unit}"
         out.append(Check("taps", f"effort ({what} CE, median) accurate {sign} normal {sign} fast",
-                         "n/a" if vals is None else " / ".join(f"{v:.2f}" for v in vals) + f" {unit}",
+                         value,
                          "increasing" if increasing else "decreasing",
                          None if vals is None else _ordered(vals, increasing), "effort"))
     return out

@@ -118,6 +118,9 @@ def test_a_missing_study_or_operator_is_not_measured_never_met():
     assert S.counts(checks)["not_judged"] == 3 + 2
     del docs["endpoints"]["error_rates"]["normal"][0]["error_rate"]       # a row without its rate
     assert _met(S.scorecard(docs), "tap_normal", "first-touch error, 4 mm") is None
+    docs = _study_docs()
+    del docs["velocity"]["styles"]["fast"]["peak_time_fraction_median"]
+    assert _met(S.scorecard(docs), "tap_fast", "speed profile") is None
     assert "not measured" in S.to_markdown(checks)
 
 
