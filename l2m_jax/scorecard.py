@@ -33,6 +33,9 @@ import json
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
+from l2m_jax.analysis.stats import is_ordered
+from l2m_jax.task import SWIPE_DIRECTIONS
+
 MIN_RUNS = 200                  # runs per condition of the evaluation protocol
 SUCCESS_BAR = 0.98
 FITTS_R2_BAR = 0.96
@@ -41,7 +44,6 @@ SWIPE_BAR = 0.95
 MIN_JERK_CORR_BAR = 0.8
 PEAK_FRACTION_WINDOW = (0.35, 0.65)
 TAP_STYLES = ("accurate", "normal", "fast")
-SWIPE_DIRECTIONS = ("up", "down", "left", "right")
 
 # First-touch error rates, paper (REFERENCE.md): width (mm) -> rate.
 PAPER_ERROR = {"accurate": {4.0: 0.085, 10.0: 0.015}, "normal": {4.0: 0.125, 10.0: 0.015},
@@ -146,8 +148,8 @@ def _error_checks(res, study, paper: dict, op_of) -> list[Check]:
 
 
 def _ordered(values: list, increasing: bool) -> bool:
-    pairs = zip(values, values[1:])
-    return all((b > a) if increasing else (b < a) for a, b in pairs)
+    """Whether per-style ``values`` (in TAP_STYLES order) strictly increase / decrease."""
+    return is_ordered(dict(zip(TAP_STYLES, values)), TAP_STYLES, increasing=increasing)
 
 
 def _fitts_checks(res) -> list[Check]:
