@@ -451,7 +451,8 @@ def test_sample_episode_errors(tmp_path):
     doc["steps"][2]["action_type"] = "DUAL_POINT"
     doc["steps"][2]["yx_touch"] = [1.5, 0.2]
     p.write_text(json.dumps(doc))
-    with pytest.raises(LogError, match=at(p, "episode 's'", "step 2") + "results/yx_touch"):
+    # named as the JSON log spells it, not as the TFRecord feature
+    with pytest.raises(LogError, match=at(p, "episode 's'", "step 2") + r"yx_touch \(y, x\)"):
         read_log(p)
     del doc["screen_px"]
     p.write_text(json.dumps(doc))

@@ -74,15 +74,17 @@ def check_yx(name: str, yx: Any, ctx: dict) -> tuple[float, float]:
 
 def dual_point_event(yx_touch: Any, yx_lift: Any, screen_px: tuple[int, int], *, step: int,
                      where_: str, ctx: dict, ui_boxes: Sequence[Box] = (),
-                     style: Optional[str] = None) -> Event:
+                     style: Optional[str] = None,
+                     names: tuple[str, str] = ("results/yx_touch", "results/yx_lift")) -> Event:
     """A DUAL_POINT as a tap (``|touch - lift| <= TAP_THRESHOLD``) or a two-point swipe.
 
     ``yx_*`` are normalised (y, x), y from the top; the event is in pixels of ``screen_px``.
     (``TAP_TOLERANCE`` absorbs float32 rounding at the threshold.)
-    A tap's ``ui_box_px`` is the smallest of ``ui_boxes`` containing the touch point.
+    A tap's ``ui_box_px`` is the smallest of ``ui_boxes`` containing the touch point; errors name
+    the coordinates as ``names`` (the TFRecord's features, or a JSON log's keys).
     """
-    ty, tx = check_yx("results/yx_touch", yx_touch, ctx)
-    ly, lx = check_yx("results/yx_lift", yx_lift, ctx)
+    ty, tx = check_yx(names[0], yx_touch, ctx)
+    ly, lx = check_yx(names[1], yx_lift, ctx)
     w, h = screen_px
     touch = (tx * w, ty * h)
     lift = (lx * w, ly * h)

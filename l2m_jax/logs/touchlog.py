@@ -341,7 +341,8 @@ def _sample_episode(doc: dict, path: str) -> Episode:
                           type_text=text))
         loc = where(path, eid, i)
         if at == "DUAL_POINT":
-            events.append(dual_point_event(yx_t, yx_l, screen, step=i, where_=loc, ctx=sctx))
+            events.append(dual_point_event(yx_t, yx_l, screen, step=i, where_=loc, ctx=sctx,
+                                           names=("yx_touch", "yx_lift")))
         elif at in NAV_EVENTS:
             events.append(Event(NAV_EVENTS[at], i, where=loc))
         else:
