@@ -110,7 +110,10 @@ def make_emulator(kind: str | None, episode: Episode | None, on_miss: str = "ret
                                  "screens and UI annotations); this log has none")
         return emulators.AitwReplayEmulator.from_episode(episode, on_miss=on_miss)
     if kind.startswith("prototype:"):
-        return emulators.PrototypeEmulator(kind.split(":", 1)[1])
+        try:
+            return emulators.PrototypeEmulator(kind.split(":", 1)[1])
+        except emulators.PrototypeError as e:
+            raise SynthesisError(f"--emulator {kind}: {e}") from e
     raise SynthesisError(f"unknown emulator {kind!r}: use aitw or prototype:PATH")
 
 

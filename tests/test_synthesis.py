@@ -109,6 +109,22 @@ def test_bad_log_writes_nothing_and_exits_non_zero(tmp_path, ckpts, capsys):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.parametrize("content", [None, "{"])
+def test_bad_prototype_file_is_an_error_not_a_traceback(tmp_path, ckpts, capsys, content):
+    log = tmp_path / "log.json"
+    log.write_text(json.dumps(LOG))
+    proto = tmp_path / "proto.json"
+    if content is not None:
+        proto.write_text(content)
+    rc = cli.main(["synthesize", str(log), "--runs", "2", "--out", str(tmp_path / "o"),
+                   "--checkpoints", str(ckpts), "--quiet", "--emulator", f"prototype:{proto}"])
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: --emulator prototype:{proto}: {proto}"), err
+    assert ("malformed JSON" if content else "cannot read") in err
+    assert not (tmp_path / "o").exists()
+
+
 def test_cli_help_explains_every_option(capsys):
     with pytest.raises(SystemExit) as e:
         cli.main(["synthesize", "--help"])
