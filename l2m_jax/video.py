@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -49,8 +50,7 @@ def render_run(run_dir: Path, out: Path, run: int = 0, fps: int = 30, size=(640,
     from l2m_jax.mirror import ScreenMirror
 
     run_dir = Path(run_dir)
-    summary = json.loads((run_dir / "summary.json").read_text())
-    z = np.load(run_dir / "trajectories.npz")
+    summary, z = _saved_synthesis(run_dir)
     if "joint_runs" not in z or run not in set(z["joint_runs"].tolist()):
         raise RenderError(f"{run_dir}/trajectories.npz has joint angles for runs "
                           f"{z['joint_runs'].tolist() if 'joint_runs' in z else []}, not run {run}")
@@ -106,6 +106,31 @@ def render_run(run_dir: Path, out: Path, run: int = 0, fps: int = 30, size=(640,
     return {"file": str(out), "frames": n_frames, "fps": fps, "size": [width, height],
             "render_fps": n_frames / dt if dt > 0 else float("nan"),
             "gl": os.environ.get("MUJOCO_GL")}
+
+
+def _saved_synthesis(run_dir: Path):
+    """``summary.json`` and ``trajectories.npz`` of an ``l2m synthesize`` output folder; a missing
+    or unreadable one raises :class:`RenderError` naming the file."""
+    if not run_dir.is_dir():
+        raise RenderError(f"{run_dir}: no such folder (expected an output folder of "
+                          "`l2m synthesize`)")
+    files = [run_dir / "summary.json", run_dir / "trajectories.npz"]
+    missing = [f.name for f in files if not f.is_file()]
+    if missing:
+        raise RenderError(f"{run_dir}: not a complete output folder of `l2m synthesize`: "
+                          f"{' and '.join(missing)} missing")
+    try:
+        summary = json.loads(files[0].read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise RenderError(f"{files[0]}: not valid JSON ({e})") from e
+    if not isinstance(summary, dict) or not {"episodes", "checkpoints"} <= summary.keys():
+        raise RenderError(f"{files[0]}: not the summary of `l2m synthesize` (no 'episodes' and "
+                          "'checkpoints')")
+    try:
+        z = np.load(files[1])
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        raise RenderError(f"{files[1]}: cannot read ({e})") from e
+    return summary, z
 
 
 def render_cli(args) -> int:

@@ -109,3 +109,25 @@ def test_video_of_a_synthesis(tmp_path):
     assert reader.count_frames() == expected
     assert reader.get_data(0).shape == (120, 160, 3)
     reader.close()
+
+
+def test_render_names_a_missing_or_broken_output_folder(tmp_path, capsys):
+    from l2m_jax import cli
+    out = tmp_path / "o"
+    summary, traj = out / "summary.json", out / "trajectories.npz"
+
+    def error():
+        assert cli.main(["render", str(out)]) == 1
+        return capsys.readouterr().err
+
+    assert "no such folder" in error()
+    out.mkdir()
+    summary.write_text('{"episodes": [], "checkpoints": {}}')
+    assert "trajectories.npz missing" in error()
+    np.savez(traj, qpos=np.zeros((3, 2)))
+    traj.write_bytes(traj.read_bytes()[:40])                      # a truncated archive
+    assert error().startswith(f"error: {traj}: cannot read")
+    summary.write_text("{")
+    assert error().startswith(f"error: {summary}: not valid JSON")
+    summary.write_text("{}")
+    assert "not the summary of `l2m synthesize`" in error()
