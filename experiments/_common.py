@@ -40,8 +40,10 @@ def parser(name: str, doc: str, styles=STYLES, runs=200) -> argparse.ArgumentPar
     return p
 
 
-def runners(args, operators=("tap",)) -> tuple[dict, dict]:
-    """Runner per available style, and a note per style that could not be loaded."""
+def runners(args, operators=("tap",), required=True) -> tuple[dict, dict]:
+    """Runner per available style, and a note per style that could not be loaded. With
+    ``required``, no loadable style at all is an error (exit 1, nothing written): a study of
+    nothing is not a result."""
     out, missing = {}, {}
     for style in args.styles:
         try:
@@ -56,7 +58,13 @@ def runners(args, operators=("tap",)) -> tuple[dict, dict]:
             continue
         out[style] = Runner({op: acting(args, pol, STYLES.index(style), i)
                              for i, (op, pol) in enumerate(pols.items())})
+    if required and not out:
+        raise SystemExit(nothing_to_evaluate(missing.values()))
     return out, missing
+
+
+def nothing_to_evaluate(reasons) -> str:
+    return "error: no checkpoint to evaluate: " + "; ".join(reasons)
 
 
 def acting(args, pol: policy_lib.Policy, *stream: int) -> policy_lib.Policy:

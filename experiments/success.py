@@ -33,7 +33,7 @@ def main(argv=None) -> int:
     p.add_argument("--width", type=float, default=10.0, help="tap button diameter, mm (10)")
     p.add_argument("--no-swipe", action="store_true", help="taps only")
     args = p.parse_args(argv)
-    runners, missing = C.runners(args)
+    runners, missing = C.runners(args, required=args.no_swipe)   # swipes alone are a study
     taps, lines = {}, []
     for style, runner in runners.items():
         taps[style] = {}
@@ -49,6 +49,8 @@ def main(argv=None) -> int:
             pol = policy_lib.load(find_checkpoint("swipe", None, args.posture, args.checkpoints))
         except (SynthesisError, policy_lib.PolicyError) as e:
             swipe_missing = str(e)
+            if not runners:
+                raise SystemExit(C.nothing_to_evaluate([*missing.values(), swipe_missing]))
             print(f"skipping swipes: {e}", file=sys.stderr)
         else:
             runner = Runner({"swipe": C.acting(args, pol, len(C.STYLES))})

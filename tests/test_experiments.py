@@ -42,6 +42,21 @@ def test_experiment_runs(name, extra, figure, ckpts, tmp_path):
         assert (tmp_path / figure).stat().st_size > 1000
 
 
+@pytest.mark.parametrize("name,extra", [("fitts", []), ("success", ["--no-swipe"]),
+                                        ("success", [])])
+def test_a_study_of_no_checkpoint_is_an_error_and_writes_nothing(name, extra, tmp_path, capsys):
+    import importlib
+    mod = importlib.import_module(f"experiments.{name}")
+    empty = tmp_path / "none"
+    empty.mkdir()
+    with pytest.raises(SystemExit) as e:
+        mod.main(["--runs", "2", "--checkpoints", str(empty), "--out", str(tmp_path / "o"),
+                  *extra])
+    assert str(e.value).startswith("error: no checkpoint to evaluate: missing checkpoint")
+    assert ("swipe.npz" in str(e.value)) == (name == "success" and not extra)
+    assert not (tmp_path / "o").exists()
+
+
 def test_success_reports_taps_and_swipes_with_intervals(ckpts, tmp_path):
     from experiments import success
     rc = success.main(["--runs", "4", "--styles", "normal", "--checkpoints", str(ckpts),
