@@ -170,7 +170,8 @@ def cmd_checkpoints(args) -> int:
         print(f"{f.name}: {cfg['operator']} style {cfg['reward']['style']}, posture "
               f"{cfg['scene']['posture']}, hand {cfg['scene']['hand']}, "
               f"{rec.get('env_steps', '?')} env steps on {rec.get('device', '?')}, "
-              f"success {rec.get('success_rate', float('nan')):.3f} at level {rec.get('level', '?')}")
+              f"success {rec.get('success_rate', float('nan')):.3f} at level {rec.get('level', '?')}"
+              + (f", {len(rec['lineage'])} training leg(s) on record" if "lineage" in rec else ""))
     return 0
 
 

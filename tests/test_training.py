@@ -260,10 +260,35 @@ def test_kill_and_resume_continues_the_run(tmp_path):
     # the same run (here: another tap style) is refused before anything is built
     legs = json.loads((run / "config.json").read_text())["legs"]
     assert len(legs) == 2 and "--resume" in legs[1] and "--resume" not in legs[0]
+    # and the exported policy carries them: how it was made travels with it
+    from l2m_jax import policy as policy_lib
+    made = policy_lib.load(run / "policy.npz").meta["record"]["lineage"]
+    assert [leg["command"] for leg in made] == [leg[1:] for leg in legs]
+    assert made[-1]["until_steps"] == policy_lib.load(run / "policy.npz").meta["record"]["env_steps"]
     res = subprocess.run(_cli(run, ["--resume", "--style", "accurate"]), capture_output=True,
                          text=True, env=env, timeout=300,
                          cwd=Path(__file__).resolve().parent.parent)
     assert res.returncode == 2 and "reward.style: 'normal' -> 'accurate'" in res.stderr, res.stderr
+
+
+def test_lineage_lists_the_init_runs_legs_first_up_to_where_they_were_taken(tmp_path):
+    import json
+
+    from l2m_jax.train import run as run_lib
+    base, tuned = tmp_path / "base", tmp_path / "tuned"
+    base.mkdir()
+    (base / "config.json").write_text(json.dumps(
+        {"legs": [["train", "--style", "normal"], ["train", "--resume", "--total-steps", "3e8"]]}))
+    tuned.mkdir()
+    (tuned / "config.json").write_text(json.dumps(
+        {"legs": [["train", "--init", str(base), "--style", "fast"]],
+         "init_lineage": run_lib.lineage(base, until_steps=267_000_000)}))
+    made = run_lib.lineage(tuned, until_steps=74_000_000)
+    assert [(m["run"], m["command"][0], m.get("until_steps")) for m in made] == [
+        (str(base), "--style", None), (str(base), "--resume", 267_000_000),
+        (str(tuned), "--init", 74_000_000)]
+    assert run_lib.lineage(tmp_path / "gone") == [
+        {"run": str(tmp_path / "gone"), "command": None, "until_steps": None}]
 
 
 def test_init_from_a_run_with_other_network_sizes_names_them(tmp_path):

@@ -117,6 +117,7 @@ def _progress(row: dict) -> None:
 
 def main(operator: str, argv=None) -> int:
     args = parser(operator).parse_args(argv)
+    command = sys.argv if argv is None else [f"experiments.train_{operator}", *argv]
     from l2m_jax import jax_setup
     jax_setup.enable_compilation_cache()
     import jax
@@ -132,7 +133,7 @@ def main(operator: str, argv=None) -> int:
     if args.resume and not (run_dir / "checkpoints").exists():
         print(f"error: --resume: no checkpoints in {run_dir}", file=sys.stderr)
         return 2
-    legs = []
+    legs, init_lineage = [], []
     prev = saved_config(run_dir) if args.resume else None
     if prev is not None:
         try:
@@ -144,6 +145,7 @@ def main(operator: str, argv=None) -> int:
         for line in changed:
             print(f"note: since the last leg, env.{line}", flush=True)
         legs = prev.get("legs", [prev.get("argv", [])])
+        init_lineage = prev.get("init_lineage", [])
     if args.lr_from_here is not None:
         try:
             begin, lr = lr_from_here(run_dir, prev, ppo_cfg, args.lr_from_here, args.resume)
@@ -155,7 +157,8 @@ def main(operator: str, argv=None) -> int:
               flush=True)
     init_params = None
     if args.init is not None:
-        init_params = load_params(args.init, env_cfg, ppo_cfg)
+        init_params, init_steps = load_params(args.init, env_cfg, ppo_cfg)
+        init_lineage = lineage(args.init, until_steps=init_steps)
     env = env_lib.TouchEnv(env_cfg)
     print(f"l2m-jax training {name}: {env.action_size} driven muscles, obs {env.observation_size}, "
           f"{ppo_cfg.num_envs} envs on {args.devices or jax.local_device_count()} x "
@@ -167,7 +170,8 @@ def main(operator: str, argv=None) -> int:
     (Path(run_dir)).mkdir(parents=True, exist_ok=True)
     ckpt_lib.write_json(Path(run_dir) / "config.json",
                         {"env": env_cfg.to_dict(), "ppo": ppo_cfg.to_dict(),
-                         "argv": sys.argv, "legs": legs + [sys.argv],
+                         "argv": command, "legs": legs + [command],
+                         "init_lineage": init_lineage,
                          "device": jax.devices()[0].device_kind})
 
     def on_checkpoint(trainer, ts, summary):
@@ -272,6 +276,7 @@ def export_run_policy(run_dir, env, trainer, ts, summary) -> Path:
     normalizer, pol = jax.device_get(trainer.policy_params(ts))
     record = {k: v for k, v in summary.items() if isinstance(v, (int, float, str, bool))}
     record["device"] = jax.devices()[0].device_kind
+    record["lineage"] = lineage(run_dir, until_steps=record.get("env_steps"))
     return policy_lib.export(Path(run_dir) / "policy.npz", normalizer, pol,
                              env.config.to_dict(), env._layout, record)
 
@@ -280,6 +285,22 @@ def saved_config(run_dir) -> dict | None:
     """The ``config.json`` a run saved (env, ppo, argv, legs), or None if it has none."""
     path = Path(run_dir) / "config.json"
     return json.loads(path.read_text()) if path.exists() else None
+
+
+def lineage(run_dir, until_steps=None) -> list[dict]:
+    """How a run's policy was made: every training leg in order, those of the run it was
+    fine-tuned from (``--init``, recursively) first. Each entry: ``run`` (its run directory),
+    ``command`` (the leg's arguments, as typed) and, for the last leg of an ``--init`` source,
+    ``until_steps`` (its env steps when it was taken up; later legs of that run are not part of
+    the policy). A run without a saved config reads as one leg of unknown command."""
+    saved = saved_config(run_dir)
+    if saved is None:
+        return [{"run": str(run_dir), "command": None, "until_steps": until_steps}]
+    legs = [{"run": str(run_dir), "command": list(leg[1:])}
+            for leg in saved.get("legs", [saved.get("argv", [])])]
+    if until_steps is not None:
+        legs[-1]["until_steps"] = int(until_steps)
+    return list(saved.get("init_lineage", [])) + legs
 
 
 def init_networks_match(run: Path, ppo_cfg) -> None:
@@ -297,7 +318,8 @@ def init_networks_match(run: Path, ppo_cfg) -> None:
 
 
 def load_params(run: Path, env_cfg, ppo_cfg):
-    """(normalizer, policy, value) from the latest checkpoint of another run (fine-tuning). If
+    """((normalizer, policy, value), env steps) from the latest checkpoint of another run
+    (fine-tuning). If
     this leg observes more than that run did (entries appended to its layout, e.g.
     ``obs_goal_offset``), the networks are widened so that they start out ignoring the new ones."""
     from l2m_jax import env as env_lib
@@ -316,12 +338,12 @@ def load_params(run: Path, env_cfg, ppo_cfg):
     restored = ckpt_lib.restore(mngr, like)
     if restored is None:
         raise SystemExit(f"--init {run}: no checkpoint found in {Path(run) / 'checkpoints'}")
-    ts, _ = restored
+    ts, meta = restored
     params = (ts.normalizer, ts.params.policy, ts.params.value)
     here = config_layout(env.index.nu, env_cfg)
     if here != env._layout:
         params = widen_observation(params, env._layout, here, run)
-    return params
+    return params, meta.get("env_steps")
 
 
 def widen_observation(params, there: dict, here: dict, run="the --init run"):
