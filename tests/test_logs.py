@@ -672,6 +672,18 @@ def test_csv_minimal_columns(tmp_path):
     assert [e.kind for e in ep.events] == ["tap", "home"]
 
 
+
+def test_csv_as_a_spreadsheet_writes_it(tmp_path):
+    """UTF-8 with a byte-order mark and CRLF line ends reads as the plain file does."""
+    plain = read_log(write_csv_text(tmp_path, GOOD_ROWS))
+    p = tmp_path / "excel.csv"
+    p.write_bytes(b"\xef\xbb\xbf" + (CSV_HEAD + "".join(r + "\n" for r in GOOD_ROWS))
+                  .replace("\n", "\r\n").encode())
+    sheet = read_log(p)
+    assert [(e.kind, e.touch_px, e.path_px, e.t) for ep in sheet for e in ep.events] == \
+        [(e.kind, e.touch_px, e.path_px, e.t) for ep in plain for e in ep.events]
+
+
 @pytest.mark.parametrize("row,line_msg", [
     ("e1,tapp,1,1,,,,,,,,,,1080,2400", "unknown event type 'tapp'"),
     ("e1,tap,nan,1,,,,,,,,,,1080,2400", "'x' is NaN"),
@@ -715,6 +727,12 @@ def test_csv_file_errors(tmp_path):
         read_log(p)
     p = write_csv_text(tmp_path, [",tap,1,1,,,,,,,,,,1080,2400"])
     with pytest.raises(LogError, match=at(p, "line 2") + "empty 'episode'"):
+        read_log(p)
+    # a spreadsheet's semicolon export is named as such, not as five missing columns
+    p = write_csv_text(tmp_path, ["e1;tap;1;1;1080;2400"],
+                       head="episode;type;x;y;screen_w_px;screen_h_px\n")
+    with pytest.raises(LogError, match=at(p, "line 1") + "the header is one column separated "
+                       "by ';': this reader takes comma-separated values"):
         read_log(p)
 
 

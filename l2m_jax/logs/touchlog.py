@@ -411,6 +411,10 @@ def read_csv(path: str | os.PathLike, text: Optional[str] = None) -> list[Episod
         raise LogError(f"malformed CSV: {e}", file=path, line=1) from None
     header = [h.strip() for h in header]
     hctx = dict(file=path, line=1)
+    other = [d for d in (";", "\t", "|") if len(header) == 1 and d in header[0]]
+    if other:
+        raise LogError(f"the header is one column separated by {other[0]!r}: this reader takes "
+                       f"comma-separated values (header: {header[0]})", **hctx)
     dup = sorted({h for h in header if header.count(h) > 1})
     if dup:
         raise LogError(f"duplicate column(s) {', '.join(map(repr, dup))}", **hctx)
