@@ -141,6 +141,9 @@ def _write_trajectories(path: Path, results, opts) -> None:
     np.savez_compressed(path, **arrays)
 
 
+ID_WIDTH = 24   # widest episode id the printed table shows whole
+
+
 def summary_table(summary: dict) -> str:
     w = summary["workers"]
     lines = [f"synthesised {summary['runs']} runs of {len(summary['episodes'])} episode(s) "
@@ -157,13 +160,19 @@ def summary_table(summary: dict) -> str:
             lines.append(f"  not synthesised: step {u.get('step')} {u.get('action_type')} "
                          f"({u.get('reason', '')})")
     lines.append("")
-    lines.append(f"{'episode':>10} {'ev':>3} {'kind':>6} {'target mm':>14} {'w mm':>5} "
-                 f"{'P(error)':>9} {'95% CI':>13} {'MT s':>6} {'effort':>7}")
-    for ev in summary["events"]:
+    ids = [str(ev["episode"]) for ev in summary["events"]]
+    wid = min(max([len("episode"), *map(len, ids)]), ID_WIDTH)
+    lines.append(f"{'episode':>{wid}} {'ev':>3} {'kind':>6} {'target mm':>15} {'w mm':>5} "
+                 f"{'P(error)':>9} {'95% CI':>13} {'MT s':>6} {'CE %':>7}")
+    for eid, ev in zip(ids, summary["events"]):
         mt = ev["movement_time_s"]["median"] if ev["movement_time_s"] else float("nan")
         lo, hi = ev["error_probability_ci95"]
-        lines.append(f"{str(ev['episode'])[:10]:>10} {ev['event']:>3} {ev['kind']:>6} "
+        if len(eid) > wid:                   # keep the end: ids often share a long prefix
+            eid = "..." + eid[len(eid) - wid + 3:]
+        lines.append(f"{eid:>{wid}} {ev['event']:>3} {ev['kind']:>6} "
                      f"({ev['target_mm'][0]:6.1f},{ev['target_mm'][1]:6.1f}) {ev['width_mm']:5.1f} "
                      f"{ev['error_probability']:9.3f} [{lo:.3f},{hi:.3f}] {mt:6.3f} "
                      f"{ev['effort_total']['median']:7.3f}")
+    lines.append("(P(error): share of runs whose first touch-down missed, Wilson 95 % CI; MT s: "
+                 "median movement time; CE %: median total Consumed Endurance)")
     return "\n".join(lines)

@@ -132,3 +132,22 @@ def test_cli_help_explains_every_option(capsys):
     text = capsys.readouterr().out
     for opt in ("--runs", "--style", "--seed", "--posture", "--out", "LOG"):
         assert opt in text
+
+
+def test_summary_table_shows_episode_ids_whole_up_to_its_width():
+    from l2m_jax import outputs
+
+    def event(eid):
+        return {"episode": eid, "event": 0, "kind": "tap", "target_mm": [1.0, 2.0],
+                "width_mm": 10.0, "error_probability": 0.25, "error_probability_ci95": [0.1, 0.5],
+                "movement_time_s": {"median": 0.2}, "effort_total": {"median": 1.5}}
+
+    ids = ["1320957716593864201", "1320957716593864202", "x" * 30 + "end"]
+    table = outputs.summary_table({"workers": 1, "runs": 4, "episodes": [], "log": "l.json",
+                                   "wall_time_s": 1.0, "events": [event(i) for i in ids]})
+    rows = [ln.split()[0] for ln in table.splitlines() if ln.rstrip().endswith("1.500")]
+    w = outputs.ID_WIDTH
+    assert rows == ids[:2] + ["..." + ids[2][-(w - 3):]]
+    header = next(ln for ln in table.splitlines() if "P(error)" in ln and "95% CI" in ln)
+    body = [ln for ln in table.splitlines() if ln.rstrip().endswith("1.500")]
+    assert {len(ln) for ln in body} == {len(header)}                 # columns line up
