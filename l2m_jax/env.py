@@ -119,8 +119,8 @@ class TouchEnv:
         self.index = scene.scene_index(self.mj_model)
         self.phone = self.scene_config.phone
         self.screen = touch.Screen.from_scene(self.index, self.phone)
-        self.mjx_model = mjx.put_model(_with_jacobian(self.mj_model, cfg.get("jacobian", "auto")),
-                                       impl=cfg.impl)
+        self._physics_model = _with_jacobian(self.mj_model, cfg.get("jacobian", "auto"))
+        self.mjx_model = mjx.put_model(self._physics_model, impl=cfg.impl)
         self.levels = curriculum.level_table(cfg.curriculum.levels)
         self.weights = reward.weights(cfg.reward, self.operator)
         self.scale = reward.shaping_scale(cfg.reward, self.operator, self.n_steps)
@@ -166,7 +166,11 @@ class TouchEnv:
         """The rest state as MJX data (made with ``make_data`` so that both implementations,
         jax and warp, get the field layout they expect under ``vmap``)."""
         cpu = self.rest_mjdata()
-        d = mjx.make_data(self.mj_model, impl=self.config.impl)
+        # warp sizes its buffers (the constraint Jacobian) by the model's jacobian setting: the
+        # data must come from the model that was put on the device (on the CPU, sparse), or
+        # its kernels write past them. (The jax implementation keeps the layout it always had.)
+        like = self._physics_model if self.config.impl == "warp" else self.mj_model
+        d = mjx.make_data(like, impl=self.config.impl)
         d = d.replace(qpos=jnp.asarray(cpu.qpos, jnp.float32), act=jnp.asarray(cpu.act, jnp.float32),
                       ctrl=jnp.asarray(cpu.ctrl, jnp.float32))
         return jax.jit(mjx.forward)(self.mjx_model, d)
@@ -313,8 +317,7 @@ class TouchEnv:
             "stage": diff.stage.astype(jnp.float32), "level": info["task_level"].astype(jnp.float32),
             "distance": dist,
         }
-        data = jax.tree_util.tree_map(lambda new, old: jnp.where(finite, new, old),
-                                      data, self._rest)
+        data = data.where(~finite, self._rest)          # (MJX's where: see _where_state)
         stepped = State(data=data, obs=jnp.zeros_like(state.obs), reward=r,
                         done=done.astype(jnp.float32), metrics=metrics, info=new_info)
         stepped = stepped.replace(obs=self._observation(data, new_info, t.state))
@@ -380,13 +383,22 @@ class TouchEnv:
         chained = chained.replace(obs=self._observation(state.data, chained_info,
                                                         jnp.where(info["contact"], touch.ELSEWHERE,
                                                                   touch.NONE)))
-        restarted = _tree_where(chain, chained, fresh)
+        restarted = self._where_state(~chain, fresh, chained)
         # keep this step's reward/done/metrics and the episode statistics
         keep = {k: info[k] for k in _EPISODE_STAT_KEYS}
         restarted = restarted.replace(
             reward=state.reward, done=state.done, metrics=state.metrics,
             info={**restarted.info, **keep, "rng": info["rng"]})
-        return _tree_where(done, restarted, state)
+        return self._where_state(done, restarted, state)
+
+    @staticmethod
+    def _where_state(cond, a: State, b: State) -> State:
+        """``where(cond, a, b)`` over states, the physics through MJX's ``Data.where``: under
+        ``impl="warp"`` the contact and constraint buffers are shared by all worlds (not
+        batched) and stay ``b``'s, the data just stepped (a ``tree_map`` over them inside
+        ``vmap`` leaks a tracer out of MJX's warp FFI); under ``jax`` it is the plain ``where``."""
+        data = b.data.where(cond, a.data)
+        return _tree_where(cond, a.replace(data=None), b.replace(data=None)).replace(data=data)
 
 
 # ------------------------------------------------------------------------ helpers

@@ -330,3 +330,50 @@ def test_focus_box_errors_name_the_setting(prob, box, message):
     cfg.target.focus_box_mm = box
     with pytest.raises(ValueError, match=message):
         env_lib.TouchEnv(cfg)
+
+
+WARP_PARITY = r"""
+import json
+import jax, jax.numpy as jnp, numpy as np
+from l2m_jax import env as env_lib, jax_setup
+jax_setup.enable_compilation_cache()
+n, steps, tips = 8, 40, {}
+for impl in ("jax", "warp"):
+    c = env_lib.default_config(); c.scene.hand = "locked"; c.noise.enabled = False; c.impl = impl
+    e = env_lib.TouchEnv(c)
+    s = jax.jit(jax.vmap(e.reset))(jax.random.split(jax.random.PRNGKey(0), n))
+    step = jax.jit(jax.vmap(e.step))
+    a = 0.3 * jax.random.uniform(jax.random.PRNGKey(1), (n, e.action_size), minval=-1, maxval=1)
+    out, ended = [], 0
+    for _ in range(steps):
+        s = step(s, a)
+        out.append(np.asarray(s.info["tip_pos"])); ended += int(np.asarray(s.done).sum())
+    tips[impl] = (np.stack(out), ended)
+diff = np.abs(tips["jax"][0] - tips["warp"][0]).max()
+print("RESULT", json.dumps({"max_diff_m": float(diff), "ended": [tips[i][1] for i in tips],
+                            "finite": bool(np.isfinite(tips["warp"][0]).all())}))
+"""
+
+
+@pytest.mark.skipif(not __import__("l2m_jax._mjx", fromlist=["x"]).WARP_AVAILABLE,
+                    reason="warp-lang is not installed (the `warp` extra)")
+def test_warp_implementation_steps_the_env_as_jax_does():
+    """``env.impl = "warp"`` on the CPU (the `warp` extra): 8 worlds, 40 control steps of random
+    muscle commands, episodes ending and restarting on the way, no touch of the phone. The
+    fingertip follows the jax implementation's to well under a micrometre (4e-7 m measured).
+    Before the env merged states with MJX's ``Data.where`` this raised an UnexpectedTracerError,
+    and data made from the dense-Jacobian model let warp write past its buffers (heap
+    corruption): a subprocess, so that such a crash fails this test instead of the session.
+    Not covered, and not yet equal: steps in contact with the phone (docs/gpu.md)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, JAX_PLATFORMS="cpu")
+    res = subprocess.run([sys.executable, "-c", WARP_PARITY], env=env, capture_output=True,
+                         text=True, timeout=1200)
+    line = next((ln for ln in res.stdout.splitlines() if ln.startswith("RESULT ")), None)
+    assert res.returncode == 0 and line, res.stdout[-2000:] + res.stderr[-3000:]
+    got = json.loads(line[len("RESULT "):])
+    assert got["finite"] and got["ended"][0] == got["ended"][1] > 0, got
+    assert got["max_diff_m"] < 1e-5, got
