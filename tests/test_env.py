@@ -364,7 +364,7 @@ def test_warp_implementation_steps_the_env_as_jax_does():
     Before the env merged states with MJX's ``Data.where`` this raised an UnexpectedTracerError,
     and data made from the dense-Jacobian model let warp write past its buffers (heap
     corruption): a subprocess, so that such a crash fails this test instead of the session.
-    Not covered, and not yet equal: steps in contact with the phone (docs/gpu.md)."""
+    Not covered: steps in contact with the phone (docs/gpu.md)."""
     import json
     import os
     import subprocess
