@@ -319,9 +319,9 @@ def init_networks_match(run: Path, ppo_cfg) -> None:
 
 def load_params(run: Path, env_cfg, ppo_cfg):
     """((normalizer, policy, value), env steps) from the latest checkpoint of another run
-    (fine-tuning). If
-    this leg observes more than that run did (entries appended to its layout, e.g.
-    ``obs_goal_offset``), the networks are widened so that they start out ignoring the new ones."""
+    (fine-tuning). If this leg observes more than that run did (entries appended to its layout,
+    e.g. ``obs_goal_offset``), the networks are widened so that they start out ignoring the new
+    ones."""
     from l2m_jax import env as env_lib
     from l2m_jax.task import OBS_KEYS, config_layout
     from l2m_jax.train import checkpoint as ckpt_lib
