@@ -66,7 +66,7 @@ def bench_mjx(hand: str, solver: str, impl: str, batch: int, steps: int) -> dict
     import jax.numpy as jnp
     from l2m_jax import env as env_lib
 
-    env = env_lib.TouchEnv(env_config(hand, solver, impl))
+    env = env_lib.TouchEnv(env_config(hand, solver, impl), worlds=batch)
     reset = jax.jit(jax.vmap(env.reset))
     vstep = jax.vmap(env.step)
 

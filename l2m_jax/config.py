@@ -37,6 +37,9 @@ def default_config() -> config_dict.ConfigDict:
         phone_pos=config_dict.placeholder(tuple), phone_tilt=config_dict.placeholder(float),
     ))
     c.impl = "jax"                        # MJX implementation: jax | warp
+    # impl="warp" only: contact slots of all worlds together (MJX make_data's naconmax). None:
+    # TouchEnv(worlds=N) sizes it, N x the scene's contacts per world (the trainer passes num_envs)
+    c.naconmax = config_dict.placeholder(int)
     # MJX mass matrix: dense | sparse | auto (sparse on a CPU backend, where XLA's batched dense
     # Cholesky deadlocks at wide vmap batches (REFERENCE.md "Pitfalls"); dense on GPUs)
     c.jacobian = "auto"

@@ -95,9 +95,14 @@ def _in_physics_precision(method):
 
 
 class TouchEnv:
-    """Tap or swipe on the simulated phone. ``reset``/``step`` are pure and jittable."""
+    """Tap or swipe on the simulated phone. ``reset``/``step`` are pure and jittable.
 
-    def __init__(self, config: config_dict.ConfigDict | None = None):
+    ``worlds``: under ``impl="warp"``, how many environments one ``vmap`` steps together.
+    MuJoCo Warp keeps one contact buffer for all of them (``naconmax`` slots), sized here to
+    ``worlds * contacts_per_world``; without it MuJoCo Warp's default (48 slots in all) holds
+    the contacts of only a few worlds. ``env.naconmax`` overrides it. Ignored under ``jax``."""
+
+    def __init__(self, config: config_dict.ConfigDict | None = None, worlds: int | None = None):
         cfg = config if config is not None else default_config()
         if cfg.operator not in OPERATORS:
             raise ValueError(f"operator must be one of {OPERATORS}, not {cfg.operator!r}")
@@ -121,6 +126,8 @@ class TouchEnv:
         self.screen = touch.Screen.from_scene(self.index, self.phone)
         self._physics_model = _with_jacobian(self.mj_model, cfg.get("jacobian", "auto"))
         self.mjx_model = mjx.put_model(self._physics_model, impl=cfg.impl)
+        self.contacts_per_world = max_contacts(self.mj_model)
+        self.naconmax = _naconmax(cfg, worlds, self.contacts_per_world)
         self.levels = curriculum.level_table(cfg.curriculum.levels)
         self.weights = reward.weights(cfg.reward, self.operator)
         self.scale = reward.shaping_scale(cfg.reward, self.operator, self.n_steps)
@@ -170,7 +177,8 @@ class TouchEnv:
         # data must come from the model that was put on the device (on the CPU, sparse), or
         # its kernels write past them. (The jax implementation keeps the layout it always had.)
         like = self._physics_model if self.config.impl == "warp" else self.mj_model
-        d = mjx.make_data(like, impl=self.config.impl)
+        sizes = {} if self.naconmax is None else {"naconmax": self.naconmax}
+        d = mjx.make_data(like, impl=self.config.impl, **sizes)
         d = d.replace(qpos=jnp.asarray(cpu.qpos, jnp.float32), act=jnp.asarray(cpu.act, jnp.float32),
                       ctrl=jnp.asarray(cpu.ctrl, jnp.float32))
         return jax.jit(mjx.forward)(self.mjx_model, d)
@@ -233,6 +241,7 @@ class TouchEnv:
             "errors": jnp.int32(0),
             "fatigue": jnp.float32(0.0),
             "truncation": jnp.float32(0.0),
+            "contact_overflow": jnp.float32(0.0),
             **self._task_info(k_task, level),
             **_zero_episode_stats(),
         }
@@ -261,7 +270,7 @@ class TouchEnv:
         delta = control.expand_action(action, self._free, idx.nu, xp=jnp)
         u = control.integrate(info["u"], delta, self._masked, self._mask_u, xp=jnp)
         ctrl = control.control_map(u, xp=jnp)
-        data = self._physics(state.data, ctrl)
+        data, overflow = self._physics(state.data, ctrl)
 
         finite = (jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel))
                   & jnp.all(jnp.isfinite(data.act)))
@@ -304,7 +313,7 @@ class TouchEnv:
         new_info = {
             **info, "rng": rng, "u": u, "step": info["step"] + 1, "contact": t.in_contact,
             "tip_pos": tip, "tip_vel": vel, "tip_acc": acc, "errors": ev["errors"],
-            "fatigue": fatigue, "phase": ev["phase"],
+            "fatigue": fatigue, "phase": ev["phase"], "contact_overflow": overflow,
         }
         new_info = _episode_stats(new_info, done, ev, r, finite)
         metrics = {
@@ -328,13 +337,22 @@ class TouchEnv:
 
     # ---------------------------------------------------------------- pieces
     def _physics(self, data, ctrl):
+        """``n_substeps`` MJX steps. Also returns whether MuJoCo Warp's shared contact buffer
+        overflowed in any of them (contacts past ``naconmax`` are dropped: wrong physics);
+        always False under ``jax``, whose contact arrays are per world and of fixed size."""
         data = data.replace(ctrl=ctrl)
 
-        def body(d, _):
-            return mjx.step(self.mjx_model, d), None
+        def body(carry, _):
+            d, over = carry
+            d = mjx.step(self.mjx_model, d)
+            if self.config.impl == "warp":
+                w = d._impl
+                over = over | (w.nacon[0] > w.naconmax) | (w.ncollision[0] > w.naconmax)
+            return (d, over), None
 
-        data, _ = jax.lax.scan(body, data, None, length=self.n_substeps)
-        return data
+        (data, overflow), _ = jax.lax.scan(body, (data, jnp.bool_(False)), None,
+                                           length=self.n_substeps)
+        return data, overflow.astype(jnp.float32)
 
     def _precision(self):
         return physics_precision(self.config.get("physics_precision", "highest"))
@@ -385,7 +403,7 @@ class TouchEnv:
                                                                   touch.NONE)))
         restarted = self._where_state(~chain, fresh, chained)
         # keep this step's reward/done/metrics and the episode statistics
-        keep = {k: info[k] for k in _EPISODE_STAT_KEYS}
+        keep = {k: info[k] for k in (*_EPISODE_STAT_KEYS, "contact_overflow")}
         restarted = restarted.replace(
             reward=state.reward, done=state.done, metrics=state.metrics,
             info={**restarted.info, **keep, "rng": info["rng"]})
@@ -402,6 +420,25 @@ class TouchEnv:
 
 
 # ------------------------------------------------------------------------ helpers
+def max_contacts(m: mujoco.MjModel) -> int:
+    """The most contacts one world of this scene can have at once: what MJX's jax
+    implementation allocates per world (its contact arrays have this fixed size; the scene's
+    contacts are explicit pairs, fingertip-screen and fingertip-table)."""
+    return int(mjx.make_data(m, impl="jax")._impl.ncon)
+
+
+def _naconmax(cfg, worlds, per_world) -> int | None:
+    if cfg.impl != "warp":
+        return None
+    if cfg.get("naconmax") is not None:
+        return int(cfg.naconmax)
+    if worlds is None:
+        return None                       # MuJoCo Warp's default; the step reports overflow
+    if worlds < 1:
+        raise ValueError(f"worlds must be at least 1, not {worlds}")
+    return int(worlds) * per_world
+
+
 _EPISODE_STAT_KEYS = ("ep_done", "ep_success", "ep_length", "ep_errors", "ep_return",
                       "ep_return_acc", "ep_nonfinite", "ep_timeout", "ep_current")
 

@@ -332,6 +332,21 @@ def test_focus_box_errors_name_the_setting(prob, box, message):
         env_lib.TouchEnv(cfg)
 
 
+def _run_script(script: str) -> dict:
+    """Run ``script`` in a fresh CPU-only interpreter (a crash of MuJoCo Warp's kernels then
+    fails the test, not the session) and return the JSON it prints after ``RESULT ``."""
+    import json
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, JAX_PLATFORMS="cpu")
+    res = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                         text=True, timeout=1800)
+    line = next((ln for ln in res.stdout.splitlines() if ln.startswith("RESULT ")), None)
+    assert res.returncode == 0 and line, res.stdout[-2000:] + res.stderr[-3000:]
+    return json.loads(line[len("RESULT "):])
+
+
 WARP_PARITY = r"""
 import json
 import jax, jax.numpy as jnp, numpy as np
@@ -364,16 +379,90 @@ def test_warp_implementation_steps_the_env_as_jax_does():
     Before the env merged states with MJX's ``Data.where`` this raised an UnexpectedTracerError,
     and data made from the dense-Jacobian model let warp write past its buffers (heap
     corruption): a subprocess, so that such a crash fails this test instead of the session.
-    Not covered: steps in contact with the phone (docs/gpu.md)."""
-    import json
-    import os
-    import subprocess
-    import sys
-    env = dict(os.environ, JAX_PLATFORMS="cpu")
-    res = subprocess.run([sys.executable, "-c", WARP_PARITY], env=env, capture_output=True,
-                         text=True, timeout=1200)
-    line = next((ln for ln in res.stdout.splitlines() if ln.startswith("RESULT ")), None)
-    assert res.returncode == 0 and line, res.stdout[-2000:] + res.stderr[-3000:]
-    got = json.loads(line[len("RESULT "):])
+    Steps in contact: the next test."""
+    got = _run_script(WARP_PARITY)
     assert got["finite"] and got["ended"][0] == got["ended"][1] > 0, got
     assert got["max_diff_m"] < 1e-5, got
+
+
+WARP_CONTACT = r"""
+import json
+import jax, jax.numpy as jnp, numpy as np
+from l2m_jax import env as env_lib, jax_setup, policy
+from l2m_jax.train import ppo
+jax_setup.enable_compilation_cache()
+n, steps = 8, 24
+pol = policy.load("checkpoints/tap_normal.npz")
+
+def make(impl, worlds=None, naconmax=None):
+    c = env_lib.default_config(); c.scene.hand = "locked"; c.noise.enabled = False
+    c.curriculum.start_level = 6; c.impl = impl; c.naconmax = naconmax
+    c.scene.iterations, c.scene.ls_iterations = 20, 40     # converged contact (see docstring)
+    return env_lib.TouchEnv(c, worlds=worlds)
+
+def run(e, actions=None):
+    s = jax.jit(jax.vmap(e.reset))(jax.random.split(jax.random.PRNGKey(0), n))
+    step = jax.jit(jax.vmap(e.step))
+    tips, acts, contact, over = [], [], 0, 0.0
+    for i in range(steps):
+        a = (jnp.asarray(np.stack([pol(np.asarray(o)) for o in np.asarray(s.obs)]))
+             if actions is None else actions[i])
+        s = step(s, a); acts.append(a)
+        tips.append(np.asarray(s.info["tip_pos"])); contact += int(np.asarray(s.info["contact"]).sum())
+        over = max(over, float(np.asarray(s.info["contact_overflow"]).max()))
+    return np.stack(tips), acts, contact, over
+
+ref, acts, contact_jax, over_jax = run(make("jax"))
+sized = make("warp", worlds=n)
+tips, _, contact_warp, over_sized = run(sized, acts)
+_, _, _, over_small = run(make("warp", naconmax=1), acts)
+pc = ppo.default_config(); pc.update(dict(num_envs=16, batch_size=16, num_minibatches=2))
+try:
+    ppo.Trainer(make("warp"), pc)
+    refused = False
+except ValueError as err:
+    refused = "worlds=16" in str(err)
+print("RESULT", json.dumps({
+    "max_diff_m": float(np.abs(tips - ref).max()), "contact_steps": [contact_jax, contact_warp],
+    "naconmax": sized.naconmax, "per_world": sized.contacts_per_world,
+    "overflow": [over_jax, over_sized, over_small], "trainer_refused": refused}))
+"""
+
+
+@pytest.mark.skipif(not __import__("l2m_jax._mjx", fromlist=["x"]).WARP_AVAILABLE,
+                    reason="warp-lang is not installed (the `warp` extra)")
+def test_warp_in_contact_follows_jax_and_reports_contact_overflow():
+    """Warp in contact with the phone, and its shared contact buffer. The shipped tap policy
+    taps in 8 worlds under jax; its actions are replayed under warp. With the solver run to
+    convergence (20 Newton / 40 line-search iterations: jax at 20 and at 100 agree exactly
+    on this replay) warp's fingertip follows jax's to well under a millimetre, with contact in
+    both. (At the training setting, 4 / 8, neither has converged in contact and the two part
+    by up to 7 mm from the fingertip's impact: docs/gpu.md.) ``TouchEnv(worlds=8)`` sizes the buffer to 8 x the
+    scene's 2 contacts and never overflows; a buffer of 1 slot overflows and the step says so
+    in ``info["contact_overflow"]`` (the trainer stops on it); a trainer of 16 envs refuses
+    an env sized for fewer."""
+    got = _run_script(WARP_CONTACT)
+    assert got["per_world"] == 2 and got["naconmax"] == 16, got
+    assert got["contact_steps"][0] > 0 and got["contact_steps"][1] > 0, got
+    assert got["max_diff_m"] < 5e-4, got
+    assert got["overflow"] == [0.0, 0.0, 1.0], got
+    assert got["trainer_refused"], got
+
+
+def test_naconmax_is_sized_for_warp_only(tap_env):
+    """The contact buffer size: MuJoCo Warp's default without ``worlds``, ``worlds`` x the
+    per-world count with it, ``env.naconmax`` over both; nothing under jax (whose contact
+    arrays are per world). The scene's per-world count is its two contact pairs."""
+    from l2m_jax import env as env_lib
+    cfg = env_lib.default_config()
+    assert env_lib._naconmax(cfg, 4096, 2) is None
+    cfg.impl = "warp"
+    assert env_lib._naconmax(cfg, None, 2) is None
+    assert env_lib._naconmax(cfg, 4096, 2) == 8192
+    cfg.naconmax = 100
+    assert env_lib._naconmax(cfg, 4096, 2) == 100
+    cfg.naconmax = None
+    with pytest.raises(ValueError, match="worlds"):
+        env_lib._naconmax(cfg, 0, 2)
+    assert env_lib.max_contacts(tap_env.mj_model) == tap_env.contacts_per_world == 2
+    assert tap_env.naconmax is None

@@ -148,6 +148,12 @@ class Trainer:
         if cfg.num_envs % n:
             raise ValueError(f"num_envs ({cfg.num_envs}) must be a multiple of the number of "
                              f"devices ({n})")
+        need = cfg.num_envs * self.env.contacts_per_world
+        if self.env.config.impl == "warp" and (self.env.naconmax or 0) < need:
+            held = self.env.naconmax or "MuJoCo Warp's default number of"
+            raise ValueError(f"the warp env has {held} contact slots for all worlds; "
+                             f"{cfg.num_envs} envs need {need}: make it with "
+                             f"TouchEnv(config, worlds={cfg.num_envs})")
         self.n_devices = n
         self.mesh = parallel.data_mesh(n)
         self.replicated = parallel.replicated(self.mesh)
@@ -197,7 +203,7 @@ class Trainer:
 
     # --------------------------------------------------------------- rollouts
     EXTRA = ("truncation", "ep_done", "ep_success", "ep_errors", "ep_length", "ep_return",
-             "ep_nonfinite", "ep_timeout", "ep_current")
+             "ep_nonfinite", "ep_timeout", "ep_current", "contact_overflow")
 
     def _unroll(self, env_state, env_ids, policy_params, key):
         """``unrolls_per_iter x unroll_length`` steps of every environment. The policy's
@@ -268,6 +274,8 @@ class Trainer:
             "errors": ex["ep_errors"].sum(), "length_success": (ex["ep_length"] * succ).sum(),
             "return": ex["ep_return"].sum(), "nonfinite": ex["ep_nonfinite"].sum(),
             "timeouts": ex["ep_timeout"].sum(),
+            # steps where MuJoCo Warp's shared contact buffer overflowed (never under jax)
+            "contact_overflow": ex["contact_overflow"].max(),
             # episodes drawn at the current level: what the curriculum's switch rule reads
             "level_episodes": ex["ep_current"].sum(),
             "level_successes": (succ * ex["ep_current"]).sum(),
@@ -284,7 +292,7 @@ class Trainer:
                                             length=self.cfg.iterations_per_call)
         sums = {k: v.sum() for k, v in out.items() if k in
                 ("episodes", "successes", "errors", "length_success", "return", "nonfinite",
-                 "timeouts", "level_episodes", "level_successes")}
+                 "timeouts", "level_episodes", "level_successes", "contact_overflow")}
         means = {k: v.mean() for k, v in out.items() if k not in sums}
         return ts, env_state, {**sums, **means}
 
@@ -429,6 +437,11 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
     while env_steps() < cfg.total_steps:
         ts, env_state, m = trainer.train_fn(ts, env_state)
         m = jax.device_get(m)
+        if m["contact_overflow"] > 0:      # dropped contacts: this update learnt wrong physics
+            raise RuntimeError(
+                f"MuJoCo Warp's contact buffer ({env.naconmax or 'default'} slots for all worlds) "
+                f"overflowed in iterations {iterations + 1}..{iterations + cfg.iterations_per_call}"
+                f"; not saved (the last checkpoint stays). Set env.naconmax higher.")
         iterations += cfg.iterations_per_call
         moved = cur.update(m["level_successes"], m["level_episodes"], steps_per_env)
         if moved:

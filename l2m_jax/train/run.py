@@ -159,7 +159,7 @@ def main(operator: str, argv=None) -> int:
     if args.init is not None:
         init_params, init_steps = load_params(args.init, env_cfg, ppo_cfg)
         init_lineage = lineage(args.init, until_steps=init_steps)
-    env = env_lib.TouchEnv(env_cfg)
+    env = env_lib.TouchEnv(env_cfg, worlds=ppo_cfg.num_envs)
     print(f"l2m-jax training {name}: {env.action_size} driven muscles, obs {env.observation_size}, "
           f"{ppo_cfg.num_envs} envs on {args.devices or jax.local_device_count()} x "
           f"{jax.devices()[0].device_kind} ({jax.default_backend()}), "
@@ -191,7 +191,7 @@ def main(operator: str, argv=None) -> int:
 IDENTITY_KEYS = ("operator", "reward.", "scene.posture", "scene.hand", "ctrl_dt", "sim_dt",
                  "obs_time", "obs_control", "obs_goal_offset", "episode_seconds")
 # entries added to the config after runs were saved, and what a run without them trained with
-ABSENT_MEANS = {"obs_goal_offset": False, "reward.end_on_wrong_touch": False}
+ABSENT_MEANS = {"obs_goal_offset": False, "reward.end_on_wrong_touch": False, "naconmax": None}
 
 
 def _flat(d: dict, prefix: str = "") -> dict:
@@ -332,7 +332,7 @@ def load_params(run: Path, env_cfg, ppo_cfg):
     run_cfg = env_cfg.copy_and_resolve_references()
     for key in OBS_KEYS:
         run_cfg[key] = saved_env.get(key, ABSENT_MEANS.get(key, run_cfg[key]))
-    env = env_lib.TouchEnv(run_cfg)
+    env = env_lib.TouchEnv(run_cfg, worlds=ppo_cfg.num_envs)
     like = ppo.Trainer(env, ppo_cfg).init_state(0)
     mngr = ckpt_lib.manager(Path(run) / "checkpoints")
     restored = ckpt_lib.restore(mngr, like)
