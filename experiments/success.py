@@ -14,7 +14,6 @@ from experiments import _common as C
 from l2m_jax import evaluate
 from l2m_jax import policy as policy_lib
 from l2m_jax.analysis import stats
-from l2m_jax.runner import Runner
 from l2m_jax.synthesis import SynthesisError, find_checkpoint
 
 
@@ -53,7 +52,7 @@ def main(argv=None) -> int:
                 raise SystemExit(C.nothing_to_evaluate([*missing.values(), swipe_missing]))
             print(f"skipping swipes: {e}", file=sys.stderr)
         else:
-            runner = Runner({"swipe": C.acting(args, pol, len(C.STYLES))})
+            runner = C.make_runner(args, {"swipe": C.acting(args, pol, len(C.STYLES))})
             runners["swipe"] = runner
             for start in ("rest", "chained"):
                 d = evaluate.swipe_success(runner, args.runs, seed=args.seed,

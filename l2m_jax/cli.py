@@ -61,6 +61,11 @@ def _synthesize_parser(sub):
     p.add_argument("--on-miss", choices=("retry", "end"), default="retry",
                    help="AitW replay: after a touch off the logged element, stay on the screen "
                         "(the operator tries again) or end the run")
+    p.add_argument("--solver", choices=("trained", "mujoco"), default="trained",
+                   help="constraint solver of the replay: trained (the policies' own setting, "
+                        "4 / 8 Newton / line-search iterations; default) or mujoco (MuJoCo's "
+                        "converged default, 100 / 50: joint limits hold; the shipped policies "
+                        "then miss the bottom of the screen, docs/results.md item 10)")
     p.add_argument("--video", action="store_true",
                    help="also render run 0 of each episode as MP4 (needs EGL or OSMesa)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -80,7 +85,7 @@ def cmd_synthesize(args) -> int:
                              posture=args.posture, rest=args.rest, workers=args.workers,
                              emulator=args.emulator, on_miss=args.on_miss,
                              episodes=tuple(args.episode) if args.episode else None,
-                             backend=args.backend, devices=args.devices)
+                             backend=args.backend, devices=args.devices, solver=args.solver)
     if args.checkpoints is not None:
         opts.checkpoints = args.checkpoints
     if args.shard and not args.per_episode:

@@ -15,6 +15,11 @@ Definitions (docs/synthesis.md):
 * **path length**, **peak speed** -- of the fingertip over the whole operator.
 * **effort** -- Consumed Endurance (:mod:`l2m_jax.effort`) over the operator: total (%) and
   peak rate (%/s), from the policy-driven muscles.
+* **range excess** -- how far a joint went past its anatomical range over the operator (deg, 0
+  if none did), and which joint. MuJoCo's joint limits are soft, and at the solver setting
+  the policies were trained with they give way by tens of degrees at the wrist when the arm
+  reaches for the bottom of the screen (docs/results.md item 10): a movement with a large
+  excess is not one a person makes.
 """
 
 from __future__ import annotations
@@ -30,8 +35,31 @@ def in_box(point_mm, box_mm) -> bool:
     return bool(min(x0, x1) <= point_mm[0] <= max(x0, x1) and min(y0, y1) <= point_mm[1] <= max(y0, y1))
 
 
-def event_measures(traj, outcome, task, screen, dt, fmax, select, started_in_contact) -> dict:
-    """Measures of one operator from its trajectory (:class:`l2m_jax.runner.Trajectory`)."""
+def joint_ranges(model) -> tuple:
+    """The limited hinge joints of ``model``: (qpos addresses, lower, upper (rad), names)."""
+    import mujoco
+    j = np.flatnonzero(model.jnt_limited.astype(bool)
+                       & (model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE))
+    names = tuple(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, int(i)) for i in j)
+    return model.jnt_qposadr[j], model.jnt_range[j, 0], model.jnt_range[j, 1], names
+
+
+def range_excess(qpos, ranges) -> tuple[float, str]:
+    """The largest excess of a joint past its range over ``qpos`` (T, nq): degrees and the
+    joint's name (0.0 and "" when every joint stayed inside its range)."""
+    adr, lo, hi, names = ranges
+    if len(qpos) == 0 or len(adr) == 0:
+        return 0.0, ""
+    q = np.asarray(qpos)[:, adr]
+    over = np.maximum(q - hi, lo - q).max(axis=0)
+    i = int(np.argmax(over))
+    return (float(np.degrees(over[i])), names[i]) if over[i] > 0 else (0.0, "")
+
+
+def event_measures(traj, outcome, task, screen, dt, fmax, select, started_in_contact,
+                   ranges=None) -> dict:
+    """Measures of one operator from its trajectory (:class:`l2m_jax.runner.Trajectory`);
+    ``ranges``: :func:`joint_ranges` of the model, for the range excess."""
     n = len(traj.t)
     downs = np.flatnonzero(traj.touch_down)
     ups = np.flatnonzero(traj.touch_up)
@@ -76,4 +104,6 @@ def event_measures(traj, outcome, task, screen, dt, fmax, select, started_in_con
     ce = effort.consumed_endurance(traj.force, fmax, dt, select=select)
     row["effort_total"] = ce["total"]
     row["effort_peak"] = ce["peak"]
+    if ranges is not None:
+        row["range_excess_deg"], row["range_excess_joint"] = range_excess(traj.qpos, ranges)
     return row, ce["per_muscle"]

@@ -22,7 +22,8 @@ def _events_frame(results) -> pd.DataFrame:
              "success", "errors", "movement_time_s", "contact_time_s", "contact_x_mm",
              "contact_y_mm", "contact_x_px", "contact_y_px", "target_x_mm", "target_y_mm",
              "width_mm", "target_source", "contact_error_mm", "path_length_mm", "peak_speed_mps",
-             "effort_total", "effort_peak", "duration_s", "start_s", "end_reason", "steps"]
+             "effort_total", "effort_peak", "range_excess_deg", "range_excess_joint",
+             "duration_s", "start_s", "end_reason", "steps"]
     return df[[c for c in first if c in df] + [c for c in df if c not in first]]
 
 
@@ -89,6 +90,7 @@ def write_all(out: Path, log: Path, episodes, plans, results, used, opts, elapse
     summary = {
         "log": str(Path(log).resolve()), "runs": opts.runs, "seed": opts.seed, "style": opts.style or "normal",
         "rest_movement": opts.rest, "trajectory_rate_hz": TRAJECTORY_RATE_HZ,
+        "solver": getattr(opts, "solver", "trained"),
         "emulator": ({"kind": opts.emulator, "on_miss": opts.on_miss} if opts.emulator else None),
         "joint_trajectories_for_runs": min(opts.keep_joint_runs, opts.runs),
         "checkpoints": {f"{k[0]}{'_' + k[1] if k[1] else ''}_{k[2]}": {

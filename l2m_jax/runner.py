@@ -40,6 +40,13 @@ class BodyState:
                                    tip_pos=self.tip_pos.copy(), tip_vel=self.tip_vel.copy())
 
 
+# The constraint solver's settings a Runner may override, and MuJoCo's own default (Newton, 100
+# iterations, 50 line-search, tolerance 1e-8): converged. The policies were trained at 4 / 8 /
+# 1e-6, which is not converged once the arm presses on the phone or on a joint's limit.
+SOLVER_KEYS = ("iterations", "ls_iterations", "tolerance")
+MUJOCO_SOLVER = {"iterations": 100, "ls_iterations": 50, "tolerance": 1e-8}
+
+
 @dataclasses.dataclass
 class Task:
     """One motor operator to perform (phone frame, mm)."""
@@ -88,25 +95,35 @@ class Runner:
         have been trained on the same scene (posture, hand model, control step).
       posture: override the posture the policies were trained on (e.g. evaluate a flat policy
         on the handheld phone).
+      solver: override the constraint solver's settings the policies were trained with, a
+        dict of ``scene`` entries (``iterations``, ``ls_iterations``, ``tolerance``), e.g.
+        :data:`MUJOCO_SOLVER`, MuJoCo's own converged default (docs/results.md item 10).
     """
 
-    def __init__(self, policies: dict[str, Policy], posture: str | None = None):
+    def __init__(self, policies: dict[str, Policy], posture: str | None = None,
+                 solver: dict | None = None):
         if not policies:
             raise ValueError("Runner needs at least one policy")
         self.policies = policies
         first = next(iter(policies.values()))
-        self.config = env_config_of(first.env_config)
-        if posture is not None:
-            self.config.scene.posture = posture
+        trained = env_config_of(first.env_config)
         for name, pol in policies.items():
             other = env_config_of(pol.env_config)
             for key in ("hand", "solver", "iterations", "ls_iterations"):
-                if other.scene[key] != self.config.scene[key]:
+                if other.scene[key] != trained.scene[key]:
                     raise ValueError(f"policy {name!r} was trained with scene.{key}="
-                                     f"{other.scene[key]!r}, others with {self.config.scene[key]!r}")
-            if other.ctrl_dt != self.config.ctrl_dt:
+                                     f"{other.scene[key]!r}, others with {trained.scene[key]!r}")
+            if other.ctrl_dt != trained.ctrl_dt:
                 raise ValueError(f"policy {name!r} has ctrl_dt {other.ctrl_dt}, others "
-                                 f"{self.config.ctrl_dt}")
+                                 f"{trained.ctrl_dt}")
+        self.config = trained
+        if posture is not None:
+            self.config.scene.posture = posture
+        if solver:
+            unknown = set(solver) - set(SOLVER_KEYS)
+            if unknown:
+                raise ValueError(f"solver: unknown entries {sorted(unknown)}; one of {SOLVER_KEYS}")
+            self.config.scene.update(solver)
         cfg = self.config
         self.scene_config = config_lib.scene_config(cfg)
         self.model = scene.cpu_model(self.scene_config)

@@ -66,6 +66,7 @@ class Options:
     devices: int | None = None        # mjx: local devices to split the runs over (default all)
     emulator: str | None = None       # None | "aitw" | "prototype:PATH"
     on_miss: str = "retry"            # AitW replay: a miss keeps the screen ("retry") or ends
+    solver: str = "trained"           # CPU replay's constraint solver: trained | mujoco (converged)
 
 
 # ---------------------------------------------------------------------- one run
@@ -79,7 +80,7 @@ def _runner_for(style: str, posture: str, opts: Options, need_swipe: bool, backe
     paths = {"tap": find_checkpoint("tap", style, posture, opts.checkpoints)}
     if need_swipe:
         paths["swipe"] = find_checkpoint("swipe", None, posture, opts.checkpoints)
-    key = (backend, opts.devices if backend == "mjx" else None,
+    key = (backend, opts.devices if backend == "mjx" else None, opts.solver,
            tuple((op, str(p.resolve()), p.stat().st_mtime_ns) for op, p in paths.items()))
     if key not in _WORKER:
         pols = {op: load_policy(p) for op, p in paths.items()}
@@ -87,8 +88,8 @@ def _runner_for(style: str, posture: str, opts: Options, need_swipe: bool, backe
             from l2m_jax.batched import BatchedRunner
             _WORKER[key] = BatchedRunner(pols, devices=opts.devices)
         else:
-            from l2m_jax.runner import Runner
-            _WORKER[key] = Runner(pols)
+            from l2m_jax.runner import MUJOCO_SOLVER, Runner
+            _WORKER[key] = Runner(pols, solver=MUJOCO_SOLVER if opts.solver == "mujoco" else None)
     return _WORKER[key]
 
 
@@ -167,7 +168,8 @@ def run_once(plan, episode_index: int, run: int, opts: Options, posture: str) ->
             state = runner.rest_state()       # the next operator starts from rest
         free = runner.index.free_actuators
         row, pm = measures.event_measures(traj, outcome, task, runner.screen, runner.config.ctrl_dt,
-                                          runner.index.fmax, free, started_in_contact)
+                                          runner.index.fmax, free, started_in_contact,
+                                          measures.joint_ranges(runner.model))
         per_muscle = pm if per_muscle is None else per_muscle + pm
         row.update({"episode": plan.episode_id, "run": run, "event": k, "step": op.event_step,
                     "event_kind": op.event_kind or op.kind, "style": op.style,
@@ -236,6 +238,8 @@ def synthesize(log: str | Path, out: str | Path, opts: Options, *, progress: boo
     from l2m_jax import outputs
 
     t_start = time.time()
+    if opts.solver not in ("trained", "mujoco"):
+        raise SynthesisError(f"unknown solver {opts.solver!r}: trained or mujoco")
     log = Path(log)
     episodes = read_log(log)
     if opts.episodes:
@@ -252,9 +256,9 @@ def synthesize(log: str | Path, out: str | Path, opts: Options, *, progress: boo
     _WORKER["episodes"] = episodes           # inherited by forked workers
     out = Path(out)
     if opts.backend == "mjx":
-        if opts.emulator or opts.rest:
-            raise SynthesisError("--backend mjx does not drive emulators or rest movements yet; "
-                                 "use --backend cpu")
+        if opts.emulator or opts.rest or opts.solver != "trained":
+            raise SynthesisError("--backend mjx does not drive emulators, rest movements or "
+                                 "--solver mujoco yet; use --backend cpu")
         out.mkdir(parents=True, exist_ok=True)
         results = synthesize_batched(plans, opts, progress)
         where = f"mjx backend, {opts.devices or 'all local'} device(s)"
@@ -303,6 +307,7 @@ def synthesize_batched(plans, opts: Options, progress: bool) -> list[dict]:
         runners = {style: _runner_for(style, posture, opts, need_swipe, backend="mjx")
                    for style in styles}
         r0 = next(iter(runners.values()))
+        ranges = measures.joint_ranges(r0.env.mj_model)
         keys = jax.vmap(lambda r: jax.random.fold_in(jax.random.fold_in(
             jax.random.PRNGKey(opts.seed), ei), r))(jax.numpy.arange(opts.runs))
         state = r0.rest_states(keys)
@@ -320,7 +325,7 @@ def synthesize_batched(plans, opts: Options, progress: bool) -> list[dict]:
             for r, (traj, o) in enumerate(zip(trajs, outs)):
                 row, pm = measures.event_measures(traj, o, task, br.screen, br.config.ctrl_dt,
                                                   br.index.fmax, br.index.free_actuators,
-                                                  bool(in_contact[r]))
+                                                  bool(in_contact[r]), ranges)
                 row.update({"episode": plan.episode_id, "run": r, "event": k, "step": op.event_step,
                             "event_kind": op.event_kind or op.kind, "style": op.style,
                             "target_source": op.source, "start_s": t0[r] * br.config.ctrl_dt})

@@ -387,3 +387,22 @@ def test_effort_table_and_ordering():
     groups["fast"] = [res(9.0, 0.1), res(9.5, 0.2)]
     assert effort_stats.effort_ordering(effort_stats.effort_table(groups), stat="median") == {
         "peak_increasing": False, "total_decreasing": False}
+
+
+def test_range_excess_is_the_largest_excursion_past_a_joint_range():
+    """How far a joint went past its range: the largest excess over joints and time, in
+    degrees, named; zero and no name when every joint stayed inside."""
+    import mujoco
+
+    from l2m_jax import measures
+    m = mujoco.MjModel.from_xml_string("""<mujoco><compiler angle="radian"/><worldbody><body>
+      <joint name="a" type="hinge" limited="true" range="-0.5 0.5"/>
+      <joint name="b" type="hinge" limited="true" range="0 1"/>
+      <joint name="c" type="hinge"/><geom size=".1"/></body></worldbody></mujoco>""")
+    ranges = measures.joint_ranges(m)
+    assert ranges[3] == ("a", "b") and list(ranges[0]) == [0, 1]
+    qpos = np.array([[0.0, 0.5, 9.0], [0.6, 0.5, 9.0], [0.0, -0.3, -9.0]])
+    deg, name = measures.range_excess(qpos, ranges)
+    assert name == "b" and deg == pytest.approx(np.degrees(0.3))
+    assert measures.range_excess(qpos[:1], ranges) == (0.0, "")
+    assert measures.range_excess(np.zeros((0, 3)), ranges) == (0.0, "")

@@ -60,9 +60,12 @@ def test_a_study_of_no_checkpoint_is_an_error_and_writes_nothing(name, extra, tm
 def test_success_reports_taps_and_swipes_with_intervals(ckpts, tmp_path):
     from experiments import success
     rc = success.main(["--runs", "4", "--styles", "normal", "--checkpoints", str(ckpts),
-                       "--out", str(tmp_path)])
+                       "--out", str(tmp_path), "--solver", "mujoco"])
     assert rc == 0
     doc = json.loads((tmp_path / "success.json").read_text())
+    # --solver mujoco: both runners replayed at MuJoCo's converged solver, on record
+    assert {k: v["solver"]["iterations"] for k, v in doc["checkpoints"].items()} == {
+        "normal": 100, "swipe": 100}
     for d in [*doc["taps"]["normal"].values(), *doc["swipes"].values()]:
         assert d["n"] == 4 and d["successes"] == round(d["success_rate"] * 4)
         assert d["ci95"][0] <= d["success_rate"] <= d["ci95"][1]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from l2m_jax import noise, policy as policy_lib, touch
-from l2m_jax.runner import Runner, Task
+from l2m_jax.runner import MUJOCO_SOLVER, Runner, Task
 from policies import write_policy
 
 C = -0.1    # scripted policy: relax every driven muscle a little each step: the hand drops
@@ -98,3 +98,24 @@ def test_each_policy_observes_its_own_layout(tmp_path):
     for t in (Task("tap", (0.0, 0.0), 10.0), Task("swipe", (0.0, 0.0), 10.0, end_mm=(0.0, 30.0))):
         traj, _, out = r.run(t, noise_on=False, max_steps=5, stop_on_success=False)
         assert out.steps == 5 and np.all(np.isfinite(traj.tip))
+
+
+def test_solver_override_replays_with_mujocos_converged_solver(scripted):
+    """``Runner(solver=MUJOCO_SOLVER)``: the CPU model gets MuJoCo's default solver (100 / 50
+    iterations, 1e-8) instead of the policy's training setting (4 / 8, 1e-6); the policy's own
+    config stays as it was, an unknown entry is refused by name, and on a joint pressed against
+    its range the converged solver holds the limit at least as well as the training one."""
+    trained = Runner({"tap": scripted})
+    conv = Runner({"tap": scripted}, solver=MUJOCO_SOLVER)
+    assert (trained.model.opt.iterations, trained.model.opt.ls_iterations) == (4, 8)
+    assert (conv.model.opt.iterations, conv.model.opt.ls_iterations) == (100, 50)
+    assert conv.model.opt.tolerance == 1e-8 and scripted.env_config["scene"]["iterations"] == 4
+    with pytest.raises(ValueError, match="unknown entries.*'timestep'"):
+        Runner({"tap": scripted}, solver={"timestep": 0.001})
+    from l2m_jax import measures
+    excess = []
+    for r in (trained, conv):
+        traj, _, _ = r.run(Task("tap", (0.0, 0.0), 10.0), noise_on=False, max_steps=40,
+                           stop_on_success=False)
+        excess.append(measures.range_excess(traj.qpos, measures.joint_ranges(r.model))[0])
+    assert excess[1] <= excess[0] + 0.5, excess

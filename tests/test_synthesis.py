@@ -48,9 +48,11 @@ def test_outputs(log, ckpts, tmp_path):
     ev = pd.read_parquet(out / "events.parquet")
     assert len(ev) == 2 * 3 and set(ev["operator"]) == {"tap", "swipe"}
     for col in ("movement_time_s", "contact_time_s", "contact_x_mm", "hit", "path_length_mm",
-                "peak_speed_mps", "effort_total", "effort_peak"):
+                "peak_speed_mps", "effort_total", "effort_peak", "range_excess_deg"):
         assert col in ev
     assert np.all(ev["effort_total"] >= 0) and np.all(ev["path_length_mm"] > 0)
+    assert np.all(ev["range_excess_deg"] >= 0)
+    assert all((d > 0) == bool(j) for d, j in zip(ev["range_excess_deg"], ev["range_excess_joint"]))
     runs = pd.read_parquet(out / "runs.parquet")
     assert len(runs) == 3 and {"duration_s", "misses", "effort_total"} <= set(runs)
     z = np.load(out / "trajectories.npz")
@@ -58,7 +60,7 @@ def test_outputs(log, ckpts, tmp_path):
     assert len(z["run_offsets"]) == 4 and list(z["joint_runs"]) == [0, 1]
     assert z["qpos"].shape[1] == 18                     # locked hand: 18 joints
     s = json.loads((out / "summary.json").read_text())
-    assert s["runs"] == 3 and len(s["events"]) == 2
+    assert s["runs"] == 3 and len(s["events"]) == 2 and s["solver"] == "trained"
     assert 0.0 <= s["events"][0]["error_probability"] <= 1.0
     assert s["events"][0]["width_mm"] == 12.0 and s["events"][0]["target_source"] == "log"
     # the tap is in the lower half of the screen: phone-frame y < 0
@@ -151,3 +153,20 @@ def test_summary_table_shows_episode_ids_whole_up_to_its_width():
     header = next(ln for ln in table.splitlines() if "P(error)" in ln and "95% CI" in ln)
     body = [ln for ln in table.splitlines() if ln.rstrip().endswith("1.500")]
     assert {len(ln) for ln in body} == {len(header)}                 # columns line up
+
+
+def test_converged_solver_replay_and_an_unknown_solver(log, ckpts, tmp_path):
+    """``--solver mujoco`` replays at MuJoCo's converged solver and says so in summary.json;
+    the MJX backend refuses it (it has no such override yet) and an unknown name is an error;
+    neither writes anything."""
+    rc = cli.main(["synthesize", str(log), "--runs", "1", "--workers", "1", "--quiet",
+                   "--checkpoints", str(ckpts), "--solver", "mujoco", "--out", str(tmp_path / "m")])
+    assert rc == 0
+    assert json.loads((tmp_path / "m" / "summary.json").read_text())["solver"] == "mujoco"
+    for solver, backend, message in (("mujoco", "mjx", "--solver mujoco"),
+                                     ("exact", "cpu", "unknown solver 'exact'")):
+        opts = synthesis.Options(runs=1, workers=1, checkpoints=ckpts, solver=solver,
+                                 backend=backend)
+        with pytest.raises(synthesis.SynthesisError, match=message):
+            synthesis.synthesize(log, tmp_path / solver, opts, progress=False, echo=lambda s: None)
+        assert not (tmp_path / solver).exists()
