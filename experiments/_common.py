@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from l2m_jax import policy as policy_lib
-from l2m_jax.runner import MUJOCO_SOLVER, SOLVER_KEYS, Runner, Task
+from l2m_jax.runner import REPLAY_SOLVERS, SOLVER_KEYS, Runner, Task
 from l2m_jax.synthesis import PACKAGE_CHECKPOINTS, SynthesisError, find_checkpoint
 
 STYLES = ("accurate", "normal", "fast")
@@ -37,20 +37,16 @@ def parser(name: str, doc: str, styles=STYLES, runs=200) -> argparse.ArgumentPar
                    help="deterministic (the default, as synthesis acts) or sampled: each action "
                         "drawn from the policy's tanh-Gaussian as in training, a diagnostic of "
                         "how the exploring policy differs from the one evaluated")
-    p.add_argument("--solver", choices=tuple(SOLVERS), default="trained",
+    p.add_argument("--solver", choices=tuple(REPLAY_SOLVERS), default="trained",
                    help="constraint solver of the CPU replay: trained (the setting the policies "
                         "were trained with, 4 / 8 Newton / line-search iterations) or mujoco "
                         "(MuJoCo's converged default, 100 / 50; docs/results.md item 10)")
     return p
 
 
-# --solver: the replay's solver settings (None: the policies' own)
-SOLVERS = {"trained": None, "mujoco": MUJOCO_SOLVER}
-
-
 def make_runner(args, pols: dict) -> Runner:
     """A CPU runner of ``pols`` (operator -> policy) with the replay solver ``--solver`` asks."""
-    return Runner(pols, solver=SOLVERS[getattr(args, "solver", "trained")])
+    return Runner(pols, solver=REPLAY_SOLVERS[getattr(args, "solver", "trained")])
 
 
 def runners(args, operators=("tap",), required=True) -> tuple[dict, dict]:

@@ -61,6 +61,7 @@ def _synthesize_parser(sub):
     p.add_argument("--on-miss", choices=("retry", "end"), default="retry",
                    help="AitW replay: after a touch off the logged element, stay on the screen "
                         "(the operator tries again) or end the run")
+    # the names of runner.REPLAY_SOLVERS (spelt out: --help does not import the runner)
     p.add_argument("--solver", choices=("trained", "mujoco"), default="trained",
                    help="constraint solver of the replay: trained (the policies' own setting, "
                         "4 / 8 Newton / line-search iterations; default) or mujoco (MuJoCo's "

@@ -241,7 +241,6 @@ class TouchEnv:
             "errors": jnp.int32(0),
             "fatigue": jnp.float32(0.0),
             "truncation": jnp.float32(0.0),
-            "contact_overflow": jnp.float32(0.0),
             **self._task_info(k_task, level),
             **_zero_episode_stats(),
         }
@@ -403,7 +402,7 @@ class TouchEnv:
                                                                   touch.NONE)))
         restarted = self._where_state(~chain, fresh, chained)
         # keep this step's reward/done/metrics and the episode statistics
-        keep = {k: info[k] for k in (*_EPISODE_STAT_KEYS, "contact_overflow")}
+        keep = {k: info[k] for k in _EPISODE_STAT_KEYS}
         restarted = restarted.replace(
             reward=state.reward, done=state.done, metrics=state.metrics,
             info={**restarted.info, **keep, "rng": info["rng"]})
@@ -440,7 +439,8 @@ def _naconmax(cfg, worlds, per_world) -> int | None:
 
 
 _EPISODE_STAT_KEYS = ("ep_done", "ep_success", "ep_length", "ep_errors", "ep_return",
-                      "ep_return_acc", "ep_nonfinite", "ep_timeout", "ep_current")
+                      "ep_return_acc", "ep_nonfinite", "ep_timeout", "ep_current",
+                      "contact_overflow")
 
 
 def _zero_episode_stats() -> dict:
@@ -448,7 +448,9 @@ def _zero_episode_stats() -> dict:
             "ep_length": jnp.float32(0.0), "ep_errors": jnp.float32(0.0),
             "ep_return": jnp.float32(0.0), "ep_return_acc": jnp.float32(0.0),
             "ep_nonfinite": jnp.float32(0.0), "ep_timeout": jnp.float32(0.0),
-            "ep_current": jnp.float32(0.0)}
+            "ep_current": jnp.float32(0.0),
+            # MuJoCo Warp's shared contact buffer overflowed this step (never under jax)
+            "contact_overflow": jnp.float32(0.0)}
 
 
 def _episode_stats(info, done, ev, r, finite) -> dict:

@@ -90,7 +90,7 @@ def write_all(out: Path, log: Path, episodes, plans, results, used, opts, elapse
     summary = {
         "log": str(Path(log).resolve()), "runs": opts.runs, "seed": opts.seed, "style": opts.style or "normal",
         "rest_movement": opts.rest, "trajectory_rate_hz": TRAJECTORY_RATE_HZ,
-        "solver": getattr(opts, "solver", "trained"),
+        "solver": opts.solver,
         "emulator": ({"kind": opts.emulator, "on_miss": opts.on_miss} if opts.emulator else None),
         "joint_trajectories_for_runs": min(opts.keep_joint_runs, opts.runs),
         "checkpoints": {f"{k[0]}{'_' + k[1] if k[1] else ''}_{k[2]}": {

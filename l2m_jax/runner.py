@@ -18,7 +18,7 @@ import numpy as np
 from ml_collections import config_dict
 
 from l2m_jax import config as config_lib
-from l2m_jax import control, noise, rest, scene, task as task_lib, touch
+from l2m_jax import control, measures, noise, rest, scene, task as task_lib, touch
 from l2m_jax.policy import Policy
 
 
@@ -45,6 +45,9 @@ class BodyState:
 # 1e-6, which is not converged once the arm presses on the phone or on a joint's limit.
 SOLVER_KEYS = ("iterations", "ls_iterations", "tolerance")
 MUJOCO_SOLVER = {"iterations": 100, "ls_iterations": 50, "tolerance": 1e-8}
+# The replay solvers by name (``--solver`` of the experiments and of ``l2m synthesize``):
+# the policies' own setting, or MuJoCo's converged default.
+REPLAY_SOLVERS = {"trained": None, "mujoco": MUJOCO_SOLVER}
 
 
 @dataclasses.dataclass
@@ -130,6 +133,7 @@ class Runner:
         self.index = scene.scene_index(self.model)
         self.screen = touch.Screen.from_scene(self.index, self.scene_config.phone)
         self.data = mujoco.MjData(self.model)
+        self.joint_ranges = measures.joint_ranges(self.model)   # for measures.range_excess
         self.n_substeps = int(round(cfg.ctrl_dt / cfg.sim_dt))
         self.n_steps = int(round(cfg.episode_seconds / cfg.ctrl_dt))
         self.rest_u = rest.rest_u(self.scene_config, cfg.rest_control)

@@ -88,8 +88,8 @@ def _runner_for(style: str, posture: str, opts: Options, need_swipe: bool, backe
             from l2m_jax.batched import BatchedRunner
             _WORKER[key] = BatchedRunner(pols, devices=opts.devices)
         else:
-            from l2m_jax.runner import MUJOCO_SOLVER, Runner
-            _WORKER[key] = Runner(pols, solver=MUJOCO_SOLVER if opts.solver == "mujoco" else None)
+            from l2m_jax.runner import REPLAY_SOLVERS, Runner
+            _WORKER[key] = Runner(pols, solver=REPLAY_SOLVERS[opts.solver])
     return _WORKER[key]
 
 
@@ -169,7 +169,7 @@ def run_once(plan, episode_index: int, run: int, opts: Options, posture: str) ->
         free = runner.index.free_actuators
         row, pm = measures.event_measures(traj, outcome, task, runner.screen, runner.config.ctrl_dt,
                                           runner.index.fmax, free, started_in_contact,
-                                          measures.joint_ranges(runner.model))
+                                          runner.joint_ranges)
         per_muscle = pm if per_muscle is None else per_muscle + pm
         row.update({"episode": plan.episode_id, "run": run, "event": k, "step": op.event_step,
                     "event_kind": op.event_kind or op.kind, "style": op.style,
@@ -238,8 +238,9 @@ def synthesize(log: str | Path, out: str | Path, opts: Options, *, progress: boo
     from l2m_jax import outputs
 
     t_start = time.time()
-    if opts.solver not in ("trained", "mujoco"):
-        raise SynthesisError(f"unknown solver {opts.solver!r}: trained or mujoco")
+    from l2m_jax.runner import REPLAY_SOLVERS
+    if opts.solver not in REPLAY_SOLVERS:
+        raise SynthesisError(f"unknown solver {opts.solver!r}: {' or '.join(REPLAY_SOLVERS)}")
     log = Path(log)
     episodes = read_log(log)
     if opts.episodes:

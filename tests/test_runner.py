@@ -117,5 +117,5 @@ def test_solver_override_replays_with_mujocos_converged_solver(scripted):
     for r in (trained, conv):
         traj, _, _ = r.run(Task("tap", (0.0, 0.0), 10.0), noise_on=False, max_steps=40,
                            stop_on_success=False)
-        excess.append(measures.range_excess(traj.qpos, measures.joint_ranges(r.model))[0])
+        excess.append(measures.range_excess(traj.qpos, r.joint_ranges)[0])
     assert excess[1] <= excess[0] + 0.5, excess

@@ -12,10 +12,9 @@ pol = policy.load(Path(__file__).parents[3] / "checkpoints" / "tap_normal.npz")
 rows = []
 for tag, solver in (("trained 4/8", None), ("mujoco 100/50", MUJOCO_SOLVER)):
     r = Runner({"tap": pol}, solver=solver)
-    ranges = measures.joint_ranges(r.model)
     for tgt in TARGETS:
         traj, _, out = r.run(Task("tap", tgt, 10.0), noise_on=False)
-        deg, joint = measures.range_excess(traj.qpos, ranges)
+        deg, joint = measures.range_excess(traj.qpos, r.joint_ranges)
         rows.append({"solver": tag, "target_mm": tgt, "reason": out.reason, "steps": int(out.steps),
                      "errors": int(out.errors), "range_excess_deg": round(deg, 2),
                      "range_excess_joint": joint})
