@@ -20,7 +20,7 @@ import numpy as np
 from l2m_jax import parallel, task as task_lib, touch
 from l2m_jax import env as env_lib
 from l2m_jax.policy import Policy, forward
-from l2m_jax.runner import BodyState, Outcome, Task, Trajectory, env_config_of
+from l2m_jax.runner import BodyState, Outcome, Task, Trajectory, env_config_of, replay_config
 
 REASONS = ("running", "success", "timeout", "out_of_bounds", "swipe_broken", "nonfinite")
 
@@ -28,9 +28,11 @@ REASONS = ("running", "success", "timeout", "out_of_bounds", "swipe_broken", "no
 class BatchedRunner:
     """Runs motor operators for many worlds at once on MJX (GPU, or CPU for tests)."""
 
-    def __init__(self, policies: dict[str, Policy], devices: int | None = None):
-        first = next(iter(policies.values()))
-        base = env_config_of(first.env_config)
+    def __init__(self, policies: dict[str, Policy], devices: int | None = None,
+                 solver: dict | None = None):
+        """``solver``: constraint-solver settings to replay with instead of the trained ones,
+        as for :class:`l2m_jax.runner.Runner` (e.g. :data:`l2m_jax.runner.MUJOCO_SOLVER`)."""
+        base = replay_config(policies, solver=solver)
         self.envs, self.params = {}, {}
         for op, pol in policies.items():
             cfg = base.copy_and_resolve_references()

@@ -44,6 +44,13 @@ def joint_ranges(model) -> tuple:
     return model.jnt_qposadr[j], model.jnt_range[j, 0], model.jnt_range[j, 1], names
 
 
+# A movement that takes a joint further than this past its range is flagged in the synthesis's
+# summary (``past_range``). MuJoCo's joint limits are soft: at its own converged solver the
+# shipped policies still take the wrist up to ~4 deg past (the limit's margin); at the solver
+# they were trained with, 20-30 deg (docs/results.md item 10).
+PAST_RANGE_DEG = 5.0
+
+
 def range_excess(qpos, ranges) -> tuple[float, str]:
     """The largest excess of a joint past its range over ``qpos`` (T, nq): degrees and the
     joint's name (0.0 and "" when every joint stayed inside its range)."""

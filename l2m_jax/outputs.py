@@ -73,6 +73,7 @@ def write_all(out: Path, log: Path, episodes, plans, results, used, opts, elapse
             "movement_time_s": stats.summarise(mt.to_numpy()) if len(mt) else None,
             "effort_total": stats.summarise(g["effort_total"].to_numpy()),
             "wrong_touches_mean": float(g["errors"].mean()),
+            **_range_excess(g),
         })
     per_episode = []
     for (ep, p), (plan, posture) in zip([(e.episode_id, e) for e in episodes], plans):
@@ -86,6 +87,7 @@ def write_all(out: Path, log: Path, episodes, plans, results, used, opts, elapse
             "error_rate": stats.summarise(r["error_rate"].to_numpy()),
             "effort_total": stats.summarise(r["effort_total"].to_numpy()),
             "all_events_hit": float(r["all_hit"].mean()),
+            "runs_past_range": _runs_past_range(events[events["episode"] == ep]),
         })
     summary = {
         "log": str(Path(log).resolve()), "runs": opts.runs, "seed": opts.seed, "style": opts.style or "normal",
@@ -105,6 +107,25 @@ def write_all(out: Path, log: Path, episodes, plans, results, used, opts, elapse
     summary["files"] += plots.write_all(out, events, runs, results, plans)
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
     return summary
+
+
+def _range_excess(g: pd.DataFrame) -> dict:
+    """One event's range excess over its runs (docs/synthesis.md): its distribution (deg), the
+    share of runs past :data:`~l2m_jax.measures.PAST_RANGE_DEG`, and the joints that went past."""
+    from l2m_jax.measures import PAST_RANGE_DEG
+    x = g["range_excess_deg"].to_numpy(float)
+    past = x > PAST_RANGE_DEG
+    joints = g["range_excess_joint"][past].value_counts()
+    return {"range_excess_deg": stats.summarise(x), "past_range": float(past.mean()),
+            "past_range_joints": {str(j): int(n) for j, n in joints.items()}}
+
+
+def _runs_past_range(events: pd.DataFrame) -> float:
+    """Share of runs in which some movement took a joint past its range by more than
+    :data:`~l2m_jax.measures.PAST_RANGE_DEG`."""
+    from l2m_jax.measures import PAST_RANGE_DEG
+    past = events.assign(past=events["range_excess_deg"] > PAST_RANGE_DEG)
+    return float(past.groupby("run")["past"].any().mean())
 
 
 def _json_default(o):
@@ -147,6 +168,7 @@ ID_WIDTH = 24   # widest episode id the printed table shows whole
 
 
 def summary_table(summary: dict) -> str:
+    from l2m_jax.measures import PAST_RANGE_DEG
     w = summary["workers"]
     lines = [f"synthesised {summary['runs']} runs of {len(summary['episodes'])} episode(s) "
              f"from {summary['log']} in {summary['wall_time_s']:.1f} s "
@@ -165,7 +187,7 @@ def summary_table(summary: dict) -> str:
     ids = [str(ev["episode"]) for ev in summary["events"]]
     wid = min(max([len("episode"), *map(len, ids)]), ID_WIDTH)
     lines.append(f"{'episode':>{wid}} {'ev':>3} {'kind':>6} {'target mm':>15} {'w mm':>5} "
-                 f"{'P(error)':>9} {'95% CI':>13} {'MT s':>6} {'CE %':>7}")
+                 f"{'P(error)':>9} {'95% CI':>13} {'MT s':>6} {'CE %':>7} {'past':>5}")
     for eid, ev in zip(ids, summary["events"]):
         mt = ev["movement_time_s"]["median"] if ev["movement_time_s"] else float("nan")
         lo, hi = ev["error_probability_ci95"]
@@ -174,7 +196,15 @@ def summary_table(summary: dict) -> str:
         lines.append(f"{eid:>{wid}} {ev['event']:>3} {ev['kind']:>6} "
                      f"({ev['target_mm'][0]:6.1f},{ev['target_mm'][1]:6.1f}) {ev['width_mm']:5.1f} "
                      f"{ev['error_probability']:9.3f} [{lo:.3f},{hi:.3f}] {mt:6.3f} "
-                     f"{ev['effort_total']['median']:7.3f}")
+                     f"{ev['effort_total']['median']:7.3f} {ev['past_range']:5.2f}")
     lines.append("(P(error): share of runs whose first touch-down missed, Wilson 95 % CI; MT s: "
-                 "median movement time; CE %: median total Consumed Endurance)")
+                 "median movement time; CE %: median total Consumed Endurance; past: share of "
+                 f"runs that took a joint more than {PAST_RANGE_DEG:g} deg past its range)")
+    past = [ev for ev in summary["events"] if ev["past_range"] > 0]
+    if past:
+        joints = sorted({j for ev in past for j in ev["past_range_joints"]})
+        lines.append(f"warning: in {len(past)} of {len(summary['events'])} events some runs took "
+                     f"a joint ({', '.join(joints)}) more than {PAST_RANGE_DEG:g} deg past its "
+                     f"range, a movement no person makes (solver '{summary['solver']}'; "
+                     "docs/results.md item 10)")
     return "\n".join(lines)

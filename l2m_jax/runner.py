@@ -90,6 +90,35 @@ class Outcome:
     success_step: int | None
 
 
+def replay_config(policies: dict[str, Policy], posture: str | None = None,
+                  solver: dict | None = None):
+    """The environment config a replay of ``policies`` runs: the one they were trained on
+    (they must agree on hand model, solver and control step), with ``posture`` and the
+    ``solver`` entries (:data:`SOLVER_KEYS`) overridden. Used by :class:`Runner` and by the
+    MJX synthesis backend (:class:`l2m_jax.batched.BatchedRunner`)."""
+    if not policies:
+        raise ValueError("a replay needs at least one policy")
+    first = next(iter(policies.values()))
+    trained = env_config_of(first.env_config)
+    for name, pol in policies.items():
+        other = env_config_of(pol.env_config)
+        for key in ("hand", "solver", "iterations", "ls_iterations"):
+            if other.scene[key] != trained.scene[key]:
+                raise ValueError(f"policy {name!r} was trained with scene.{key}="
+                                 f"{other.scene[key]!r}, others with {trained.scene[key]!r}")
+        if other.ctrl_dt != trained.ctrl_dt:
+            raise ValueError(f"policy {name!r} has ctrl_dt {other.ctrl_dt}, others "
+                             f"{trained.ctrl_dt}")
+    if posture is not None:
+        trained.scene.posture = posture
+    if solver:
+        unknown = set(solver) - set(SOLVER_KEYS)
+        if unknown:
+            raise ValueError(f"solver: unknown entries {sorted(unknown)}; one of {SOLVER_KEYS}")
+        trained.scene.update(solver)
+    return trained
+
+
 class Runner:
     """Runs motor operators on the CPU with exported policies.
 
@@ -105,28 +134,8 @@ class Runner:
 
     def __init__(self, policies: dict[str, Policy], posture: str | None = None,
                  solver: dict | None = None):
-        if not policies:
-            raise ValueError("Runner needs at least one policy")
         self.policies = policies
-        first = next(iter(policies.values()))
-        trained = env_config_of(first.env_config)
-        for name, pol in policies.items():
-            other = env_config_of(pol.env_config)
-            for key in ("hand", "solver", "iterations", "ls_iterations"):
-                if other.scene[key] != trained.scene[key]:
-                    raise ValueError(f"policy {name!r} was trained with scene.{key}="
-                                     f"{other.scene[key]!r}, others with {trained.scene[key]!r}")
-            if other.ctrl_dt != trained.ctrl_dt:
-                raise ValueError(f"policy {name!r} has ctrl_dt {other.ctrl_dt}, others "
-                                 f"{trained.ctrl_dt}")
-        self.config = trained
-        if posture is not None:
-            self.config.scene.posture = posture
-        if solver:
-            unknown = set(solver) - set(SOLVER_KEYS)
-            if unknown:
-                raise ValueError(f"solver: unknown entries {sorted(unknown)}; one of {SOLVER_KEYS}")
-            self.config.scene.update(solver)
+        self.config = replay_config(policies, posture=posture, solver=solver)
         cfg = self.config
         self.scene_config = config_lib.scene_config(cfg)
         self.model = scene.cpu_model(self.scene_config)

@@ -84,11 +84,12 @@ def _runner_for(style: str, posture: str, opts: Options, need_swipe: bool, backe
            tuple((op, str(p.resolve()), p.stat().st_mtime_ns) for op, p in paths.items()))
     if key not in _WORKER:
         pols = {op: load_policy(p) for op, p in paths.items()}
+        from l2m_jax.runner import REPLAY_SOLVERS, Runner
         if backend == "mjx":
             from l2m_jax.batched import BatchedRunner
-            _WORKER[key] = BatchedRunner(pols, devices=opts.devices)
+            _WORKER[key] = BatchedRunner(pols, devices=opts.devices,
+                                         solver=REPLAY_SOLVERS[opts.solver])
         else:
-            from l2m_jax.runner import REPLAY_SOLVERS, Runner
             _WORKER[key] = Runner(pols, solver=REPLAY_SOLVERS[opts.solver])
     return _WORKER[key]
 
@@ -257,9 +258,9 @@ def synthesize(log: str | Path, out: str | Path, opts: Options, *, progress: boo
     _WORKER["episodes"] = episodes           # inherited by forked workers
     out = Path(out)
     if opts.backend == "mjx":
-        if opts.emulator or opts.rest or opts.solver != "trained":
-            raise SynthesisError("--backend mjx does not drive emulators, rest movements or "
-                                 "--solver mujoco yet; use --backend cpu")
+        if opts.emulator or opts.rest:
+            raise SynthesisError("--backend mjx does not drive emulators or rest movements "
+                                 "yet; use --backend cpu")
         out.mkdir(parents=True, exist_ok=True)
         results = synthesize_batched(plans, opts, progress)
         where = f"mjx backend, {opts.devices or 'all local'} device(s)"

@@ -76,3 +76,21 @@ def test_runs_split_over_four_devices_match_one(setup):
     res = subprocess.run([sys.executable, "-c", SCRIPT, str(setup / "tap_normal.npz")], cwd=ROOT,
                          env=env, capture_output=True, text=True, timeout=1200)
     assert res.returncode == 0 and "OK" in res.stdout, res.stdout[-3000:] + res.stderr[-3000:]
+
+
+def test_mjx_backend_replays_at_a_chosen_solver(setup):
+    """``BatchedRunner(solver=...)`` builds its MJX model at those solver settings (what
+    ``--backend mjx --solver mujoco`` uses) and leaves the policy's trained config alone; an
+    unknown entry is refused by name."""
+    from l2m_jax import policy
+    from l2m_jax.batched import BatchedRunner
+    from l2m_jax.runner import MUJOCO_SOLVER
+    pol = policy.load(setup / "tap_normal.npz")
+    trained = dict(pol.env_config["scene"])
+    opt = BatchedRunner({"tap": pol}, solver=MUJOCO_SOLVER).env.mjx_model.opt
+    assert (int(opt.iterations), int(opt.ls_iterations)) == (100, 50)
+    assert float(opt.tolerance) == pytest.approx(1e-8)
+    assert pol.env_config["scene"] == trained
+    assert (trained["iterations"], trained["ls_iterations"]) != (100, 50)
+    with pytest.raises(ValueError, match="unknown entries.*'timestep'"):
+        BatchedRunner({"tap": pol}, solver={"timestep": 0.001})

@@ -38,6 +38,12 @@ def test_rest_state_matches_the_environment(tap_env, scripted):
 
 
 def test_runner_and_mjx_touch_the_same_point(tap_env, batched, single_step, scripted):
+    """Scripted commands and the same noise draws: CPU MuJoCo and MJX touch down on the same
+    step at the same sensed point. The task is the last curriculum level's (no tolerance, as on
+    the CPU); a touch-down on the target is a success, which ends MJX's episode (and restarts
+    it) on that step: then both must call it a success there."""
+    from l2m_jax import curriculum
+    last = len(tap_env.levels) - 1
     runner = Runner({"tap": scripted})
     reset, _ = batched
     a = tap_env.action_size
@@ -45,9 +51,11 @@ def test_runner_and_mjx_touch_the_same_point(tap_env, batched, single_step, scri
     for seed in range(12):                         # a noise sequence under which the hand lands
         state = jax.tree_util.tree_map(lambda x: x[0], reset(
             jax.random.split(jax.random.PRNGKey(1000 + seed), 4)))
+        state = state.replace(info={**state.info, "task_level": state.info["task_level"] * 0 + last})
         draws = _env_noise(state.info["rng"], 80, (a,))
+        tol = curriculum.difficulty(tap_env.levels, state.info["task_level"]).tolerance_mm
         t = Task("tap", tuple(np.asarray(state.info["target_mm"]).tolist()),
-                 float(state.info["width_mm"]))
+                 float(state.info["width_mm"]), tolerance_mm=float(tol))
         traj, _, out = runner.run(t, noise_draws=lambda k: draws[k], max_steps=80,
                                   stop_on_success=False)
         if out.first_down_step is not None and out.first_down_step < 60:
@@ -59,6 +67,9 @@ def test_runner_and_mjx_touch_the_same_point(tap_env, batched, single_step, scri
     for k in range(out.first_down_step + 1):
         state = single_step(state, action)
         assert float(state.done) == 0.0 or k == out.first_down_step
+    if out.success_step == out.first_down_step:    # a success: MJX's episode ended there too
+        assert float(state.done) == 1.0 and float(state.info["ep_success"]) == 1.0
+        return
     assert bool(state.info["contact"]), "MJX did not touch down on the same step"
     # the environment's sensed point for this step
     tip = np.asarray(state.info["tip_pos"])

@@ -65,6 +65,16 @@ def test_outputs(log, ckpts, tmp_path):
     assert s["events"][0]["width_mm"] == 12.0 and s["events"][0]["target_source"] == "log"
     # the tap is in the lower half of the screen: phone-frame y < 0
     assert s["events"][0]["target_mm"][1] < 0 and abs(s["events"][0]["target_mm"][0]) < 1e-6
+    # range excess per event: its distribution and the share of runs past the flag
+    from l2m_jax.measures import PAST_RANGE_DEG
+    for k, e in enumerate(s["events"]):
+        x = ev.loc[ev["event"] == k, "range_excess_deg"].to_numpy()
+        assert e["range_excess_deg"]["n"] == 3
+        assert e["range_excess_deg"]["max"] == pytest.approx(x.max())
+        assert e["past_range"] == pytest.approx(np.mean(x > PAST_RANGE_DEG))
+        assert sum(e["past_range_joints"].values()) == int(np.sum(x > PAST_RANGE_DEG))
+    past_runs = ev.assign(p=ev["range_excess_deg"] > PAST_RANGE_DEG).groupby("run")["p"].any()
+    assert s["episodes"][0]["runs_past_range"] == pytest.approx(past_runs.mean())
 
 
 def test_same_seed_same_outputs(log, ckpts, tmp_path):
@@ -139,34 +149,38 @@ def test_cli_help_explains_every_option(capsys):
 def test_summary_table_shows_episode_ids_whole_up_to_its_width():
     from l2m_jax import outputs
 
-    def event(eid):
+    def event(eid, past=0.0):
         return {"episode": eid, "event": 0, "kind": "tap", "target_mm": [1.0, 2.0],
                 "width_mm": 10.0, "error_probability": 0.25, "error_probability_ci95": [0.1, 0.5],
-                "movement_time_s": {"median": 0.2}, "effort_total": {"median": 1.5}}
+                "movement_time_s": {"median": 0.2}, "effort_total": {"median": 1.5},
+                "past_range": past, "past_range_joints": {"deviation": 3} if past else {}}
 
     ids = ["1320957716593864201", "1320957716593864202", "x" * 30 + "end"]
-    table = outputs.summary_table({"workers": 1, "runs": 4, "episodes": [], "log": "l.json",
-                                   "wall_time_s": 1.0, "events": [event(i) for i in ids]})
-    rows = [ln.split()[0] for ln in table.splitlines() if ln.rstrip().endswith("1.500")]
+    summary = {"workers": 1, "runs": 4, "episodes": [], "log": "l.json", "wall_time_s": 1.0,
+               "solver": "trained", "events": [event(i) for i in ids]}
+    table = outputs.summary_table(summary)
+    body = [ln for ln in table.splitlines() if " 1.500 " in ln]
     w = outputs.ID_WIDTH
-    assert rows == ids[:2] + ["..." + ids[2][-(w - 3):]]
+    assert [ln.split()[0] for ln in body] == ids[:2] + ["..." + ids[2][-(w - 3):]]
     header = next(ln for ln in table.splitlines() if "P(error)" in ln and "95% CI" in ln)
-    body = [ln for ln in table.splitlines() if ln.rstrip().endswith("1.500")]
     assert {len(ln) for ln in body} == {len(header)}                 # columns line up
+    assert "warning" not in table
+    # an event with runs past a joint's range: its share in the table, and a warning naming it
+    summary["events"][1] = event(ids[1], past=0.75)
+    table = outputs.summary_table(summary)
+    assert next(ln for ln in table.splitlines() if ids[1] in ln).endswith(" 0.75")
+    warning = next(ln for ln in table.splitlines() if ln.startswith("warning"))
+    assert "1 of 3 events" in warning and "(deviation)" in warning and "'trained'" in warning
 
 
 def test_converged_solver_replay_and_an_unknown_solver(log, ckpts, tmp_path):
-    """``--solver mujoco`` replays at MuJoCo's converged solver and says so in summary.json;
-    the MJX backend refuses it (it has no such override yet) and an unknown name is an error;
-    neither writes anything."""
+    """``--solver mujoco`` replays at MuJoCo's converged solver, on either backend, and says so
+    in summary.json; an unknown name is an error that writes nothing."""
     rc = cli.main(["synthesize", str(log), "--runs", "1", "--workers", "1", "--quiet",
                    "--checkpoints", str(ckpts), "--solver", "mujoco", "--out", str(tmp_path / "m")])
     assert rc == 0
     assert json.loads((tmp_path / "m" / "summary.json").read_text())["solver"] == "mujoco"
-    for solver, backend, message in (("mujoco", "mjx", "--solver mujoco"),
-                                     ("exact", "cpu", "unknown solver 'exact'")):
-        opts = synthesis.Options(runs=1, workers=1, checkpoints=ckpts, solver=solver,
-                                 backend=backend)
-        with pytest.raises(synthesis.SynthesisError, match=message):
-            synthesis.synthesize(log, tmp_path / solver, opts, progress=False, echo=lambda s: None)
-        assert not (tmp_path / solver).exists()
+    opts = synthesis.Options(runs=1, workers=1, checkpoints=ckpts, solver="exact")
+    with pytest.raises(synthesis.SynthesisError, match="unknown solver 'exact'"):
+        synthesis.synthesize(log, tmp_path / "x", opts, progress=False, echo=lambda s: None)
+    assert not (tmp_path / "x").exists()
