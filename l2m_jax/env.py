@@ -34,7 +34,7 @@ import numpy as np
 from flax import struct
 from ml_collections import config_dict
 
-from l2m_jax import control, curriculum, noise, rest, reward, scene, touch
+from l2m_jax import control, curriculum, measures, noise, rest, reward, scene, touch
 from l2m_jax._mjx import mjx
 from l2m_jax.config import OPERATORS, default_config, scene_config  # noqa: F401 (re-exported)
 from l2m_jax.task import (config_layout, effort_rate, goal_world, obs_layout, observation,  # noqa: F401
@@ -139,6 +139,8 @@ class TouchEnv:
         self._mask_u = jnp.asarray(idx.mask_u, jnp.float32)
         self._free = jnp.asarray(idx.free_actuators)
         self._fmax = jnp.asarray(idx.fmax, jnp.float32)
+        adr, lo, hi, _ = measures.joint_ranges(self.mj_model)   # for the range excess
+        self._range = (jnp.asarray(adr), jnp.asarray(lo, jnp.float32), jnp.asarray(hi, jnp.float32))
         self.rest_u = rest.rest_u(self.scene_config, cfg.rest_control)
         self._rest = self._rest_data()
         self._layout = config_layout(idx.nu, cfg)
@@ -313,6 +315,7 @@ class TouchEnv:
             **info, "rng": rng, "u": u, "step": info["step"] + 1, "contact": t.in_contact,
             "tip_pos": tip, "tip_vel": vel, "tip_acc": acc, "errors": ev["errors"],
             "fatigue": fatigue, "phase": ev["phase"], "contact_overflow": overflow,
+            "range_excess_deg": jnp.where(finite, self._range_excess(data.qpos), 0.0),
         }
         new_info = _episode_stats(new_info, done, ev, r, finite)
         metrics = {
@@ -323,7 +326,7 @@ class TouchEnv:
             "wrong_touch": ev["wrong_down"].astype(jnp.float32),
             "nonfinite": (~finite).astype(jnp.float32),
             "stage": diff.stage.astype(jnp.float32), "level": info["task_level"].astype(jnp.float32),
-            "distance": dist,
+            "distance": dist, "range_excess_deg": new_info["range_excess_deg"],
         }
         data = data.where(~finite, self._rest)          # (MJX's where: see _where_state)
         stepped = State(data=data, obs=jnp.zeros_like(state.obs), reward=r,
@@ -335,6 +338,16 @@ class TouchEnv:
         return stepped, aux
 
     # ---------------------------------------------------------------- pieces
+    def _range_excess(self, qpos):
+        """The largest excess of a limited joint past its range (deg, 0 inside every range):
+        MuJoCo's limits are soft and give way at a fast solver setting (docs/results.md item
+        10); :func:`l2m_jax.measures.range_excess` is the same measure on the CPU replay."""
+        adr, lo, hi = self._range
+        q = qpos[adr]
+        if not adr.size:
+            return jnp.float32(0.0)
+        return jnp.degrees(jnp.maximum(jnp.max(jnp.maximum(q - hi, lo - q)), 0.0))
+
     def _physics(self, data, ctrl):
         """``n_substeps`` MJX steps. Also returns whether MuJoCo Warp's shared contact buffer
         overflowed in any of them (contacts past ``naconmax`` are dropped: wrong physics);
@@ -440,7 +453,7 @@ def _naconmax(cfg, worlds, per_world) -> int | None:
 
 _EPISODE_STAT_KEYS = ("ep_done", "ep_success", "ep_length", "ep_errors", "ep_return",
                       "ep_return_acc", "ep_nonfinite", "ep_timeout", "ep_current",
-                      "contact_overflow")
+                      "contact_overflow", "range_excess_deg")
 
 
 def _zero_episode_stats() -> dict:
@@ -450,7 +463,10 @@ def _zero_episode_stats() -> dict:
             "ep_nonfinite": jnp.float32(0.0), "ep_timeout": jnp.float32(0.0),
             "ep_current": jnp.float32(0.0),
             # MuJoCo Warp's shared contact buffer overflowed this step (never under jax)
-            "contact_overflow": jnp.float32(0.0)}
+            "contact_overflow": jnp.float32(0.0),
+            # this step's largest excess of a joint past its range (deg; a per-step measure,
+            # kept with the episode statistics so that the step that ends an episode keeps it)
+            "range_excess_deg": jnp.float32(0.0)}
 
 
 def _episode_stats(info, done, ev, r, finite) -> dict:
@@ -474,7 +490,7 @@ def _zero_metrics() -> dict:
     m = {f"reward/{k}": z for k in reward.TERMS}
     m.update({f"term/{k}": z for k in reward.TERMS})
     m.update({k: z for k in ("reward/terminal", "success", "timeout", "oob", "wrong_touch",
-                             "nonfinite", "stage", "level", "distance")})
+                             "nonfinite", "stage", "level", "distance", "range_excess_deg")})
     return m
 
 

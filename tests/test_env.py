@@ -63,6 +63,26 @@ def test_reward_terms_bounded(random_rollout):
             assert np.all(v <= 1e-6) and np.all(v >= -1 - 1e-6), k
 
 
+def test_range_excess_is_the_cpu_replays_measure(tap_env, random_rollout):
+    """``info["range_excess_deg"]`` (the trainer's ``range_excess_deg`` / ``past_range``) is
+    :func:`l2m_jax.measures.range_excess` of the stepped joint angles: along the random
+    rollout (worlds not restarted on that step) and for a joint set past its range by hand."""
+    from l2m_jax import measures
+    ranges = measures.joint_ranges(tap_env.mj_model)
+    for s in random_rollout:
+        for w in np.flatnonzero(np.asarray(s.done) == 0):
+            want, _ = measures.range_excess(np.asarray(s.data.qpos[w])[None], ranges)
+            assert float(s.info["range_excess_deg"][w]) == pytest.approx(want, abs=1e-3)
+            assert float(s.metrics["range_excess_deg"][w]) == float(s.info["range_excess_deg"][w])
+    adr, lo, hi, names = ranges
+    q = np.asarray(tap_env._rest.qpos).copy()
+    j = names.index("deviation_r")
+    q[adr[j]] = hi[j] + np.radians(12.5)
+    q[adr[0]] = lo[0] - np.radians(3.0)
+    assert float(tap_env._range_excess(jnp.asarray(q))) == pytest.approx(12.5, abs=1e-3)
+    assert measures.range_excess(q[None], ranges) == (pytest.approx(12.5), "deviation_r")
+
+
 def test_terminal_dominates_any_shaping_sum(tap_env):
     """The worst possible shaping of a whole episode (every term at -1 every step, plus the
     early-failure charge) stays below the terminal reward for every style and stage."""

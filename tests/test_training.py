@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from l2m_jax import curriculum, policy as policy_lib
-from l2m_jax.train import ppo
+from l2m_jax.train import checkpoint as ckpt, ppo
 from l2m_jax.train.run import apply_overrides
 
 # An easy configuration: locked hand, no motor noise, one big target level.
@@ -179,6 +179,22 @@ def test_ppo_raises_the_return_of_an_easy_task(easy, tmp_path):
     assert ret[-k:].mean() > ret[:k].mean() + 40, (ret[:k].mean(), ret[-k:].mean())
     assert succ[-k:].mean() > succ[:k].mean()
     assert (tmp_path / "run" / "metrics.csv").exists()
+    for r in rows:                     # joints past their ranges, logged with every line
+        assert r["range_excess_deg"] >= 0.0 and 0.0 <= r["past_range"] <= 1.0
+
+
+def test_metrics_log_widens_for_new_columns(tmp_path):
+    """A resumed run whose code logs a column the earlier legs did not: the file gains it
+    (empty in the earlier rows); nothing is dropped."""
+    log = ckpt.MetricsLog(tmp_path)
+    log.write({"env_steps": 1, "success_rate": 0.5})
+    log.close()
+    log = ckpt.MetricsLog(tmp_path)                # resumed: the header is read back
+    log.write({"env_steps": 2, "success_rate": 0.6, "past_range": 0.25, "note": "text"})
+    log.write({"env_steps": 3, "success_rate": 0.7})
+    log.close()
+    lines = (tmp_path / "metrics.csv").read_text().splitlines()
+    assert lines == ["env_steps,success_rate,past_range", "1,0.5,", "2,0.6,0.25", "3,0.7,"]
 
 
 def test_one_compiled_iteration_fresh_resumed_and_fine_tuned(tmp_path):

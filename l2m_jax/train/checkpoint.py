@@ -67,6 +67,8 @@ class MetricsLog:
             self._fields = list(row)
             with open(self.path, "w", newline="") as f:
                 csv.writer(f).writerow(self._fields)
+        elif any(k not in self._fields for k in row):
+            self._widen([k for k in row if k not in self._fields])
         with open(self.path, "a", newline="") as f:
             csv.writer(f).writerow([row.get(k, "") for k in self._fields])
         if self._tb is not None:
@@ -74,6 +76,17 @@ class MetricsLog:
             for k, v in row.items():
                 if isinstance(v, (int, float)) and math.isfinite(v):
                     self._tb.add_scalar(f"train/{k}", v, step)
+
+    def _widen(self, new: list[str]) -> None:
+        """New columns (a resumed run whose code logs more than the legs before it): rewrite
+        the file with them, empty in the earlier rows, rather than drop them."""
+        with open(self.path, newline="") as f:
+            rows = list(csv.reader(f))[1:]
+        self._fields += new
+        with open(self.path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(self._fields)
+            w.writerows(r + [""] * (len(self._fields) - len(r)) for r in rows)
 
     def close(self) -> None:
         if self._tb is not None:

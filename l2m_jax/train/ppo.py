@@ -37,6 +37,7 @@ from flax import linen, struct
 from ml_collections import config_dict
 
 from l2m_jax import curriculum, parallel
+from l2m_jax.measures import PAST_RANGE_DEG
 from l2m_jax.train import checkpoint as ckpt
 
 
@@ -203,7 +204,7 @@ class Trainer:
 
     # --------------------------------------------------------------- rollouts
     EXTRA = ("truncation", "ep_done", "ep_success", "ep_errors", "ep_length", "ep_return",
-             "ep_nonfinite", "ep_timeout", "ep_current", "contact_overflow")
+             "ep_nonfinite", "ep_timeout", "ep_current", "contact_overflow", "range_excess_deg")
 
     def _unroll(self, env_state, env_ids, policy_params, key):
         """``unrolls_per_iter x unroll_length`` steps of every environment. The policy's
@@ -280,6 +281,10 @@ class Trainer:
             "level_episodes": ex["ep_current"].sum(),
             "level_successes": (succ * ex["ep_current"]).sum(),
             "reward_per_step": data.reward.mean(),
+            # joints past their ranges (soft limits giving way, docs/results.md item 10): the
+            # mean over steps of the largest excess (deg), and the share of steps past the flag
+            "range_excess_deg": ex["range_excess_deg"].mean(),
+            "past_range": (ex["range_excess_deg"] > PAST_RANGE_DEG).mean(),
         }
         metrics = jax.tree_util.tree_map(jnp.mean, loss_metrics)
         ts = ts.replace(params=params, opt_state=opt_state, normalizer=normalizer, key=key,
@@ -502,6 +507,8 @@ class _Window:
             "nonfinite": int(s.get("nonfinite", 0.0)),
             "mean_return": s.get("return", 0.0) / eps if eps else float("nan"),
             "reward_per_step": s.get("reward_per_step", 0.0) / n,
+            "range_excess_deg": s.get("range_excess_deg", 0.0) / n,
+            "past_range": s.get("past_range", 0.0) / n,
             "level": cur.level, "stage": int(row[0]), "tolerance_mm": float(row[1]),
             "window_success": cur.rate(),
         }
