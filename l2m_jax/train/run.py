@@ -112,7 +112,9 @@ def _progress(row: dict) -> None:
           f"{row['steps_per_s']:>9,.0f}/s  success {row['success_rate']:.3f} "
           f"(window {row['window_success']:.3f})  err/succ {row['errors_per_success']:.2f}  "
           f"MT {row['movement_time_s']:.3f}s  level {row['level']} stage {row['stage']}  "
-          f"return {row['mean_return']:.1f}  nonfinite {row['nonfinite']}", flush=True)
+          f"return {row['mean_return']:.1f}  nonfinite {row['nonfinite']}  "
+          f"past range {row.get('past_range', 0.0):.3f} ({row.get('range_excess_deg', 0.0):.1f} deg)",
+          flush=True)
 
 
 def main(operator: str, argv=None) -> int:
