@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from l2m_jax import parallel, task as task_lib, touch
+from l2m_jax import measures, parallel, task as task_lib, touch
 from l2m_jax import env as env_lib
 from l2m_jax.policy import Policy, forward
 from l2m_jax.runner import BodyState, Outcome, Task, Trajectory, env_config_of, replay_config
@@ -47,6 +47,7 @@ class BatchedRunner:
             self.params[op] = (tuple((jnp.asarray(w), jnp.asarray(b)) for w, b in pol.layers),
                                jnp.asarray(pol.obs_mean), jnp.asarray(pol.obs_std))
         self.env = next(iter(self.envs.values()))
+        self.joint_ranges = measures.joint_ranges(self.env.mj_model)   # for measures.range_excess
         self.config = self.env.config
         self.index = self.env.index
         self.screen = self.env.screen

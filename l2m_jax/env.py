@@ -343,10 +343,10 @@ class TouchEnv:
         MuJoCo's limits are soft and give way at a fast solver setting (docs/results.md item
         10); :func:`l2m_jax.measures.range_excess` is the same measure on the CPU replay."""
         adr, lo, hi = self._range
-        q = qpos[adr]
         if not adr.size:
             return jnp.float32(0.0)
-        return jnp.degrees(jnp.maximum(jnp.max(jnp.maximum(q - hi, lo - q)), 0.0))
+        over = jnp.max(measures.past_range(qpos[adr], lo, hi, xp=jnp))
+        return jnp.degrees(jnp.maximum(over, 0.0))
 
     def _physics(self, data, ctrl):
         """``n_substeps`` MJX steps. Also returns whether MuJoCo Warp's shared contact buffer

@@ -51,14 +51,19 @@ def joint_ranges(model) -> tuple:
 PAST_RANGE_DEG = 5.0
 
 
+def past_range(q, lo, hi, xp=np):
+    """How far each joint angle of ``q`` (..., joints) lies past its range ``[lo, hi]`` (rad;
+    negative inside it). ``xp``: numpy, or jax.numpy in the training environment."""
+    return xp.maximum(q - hi, lo - q)
+
+
 def range_excess(qpos, ranges) -> tuple[float, str]:
     """The largest excess of a joint past its range over ``qpos`` (T, nq): degrees and the
     joint's name (0.0 and "" when every joint stayed inside its range)."""
     adr, lo, hi, names = ranges
     if len(qpos) == 0 or len(adr) == 0:
         return 0.0, ""
-    q = np.asarray(qpos)[:, adr]
-    over = np.maximum(q - hi, lo - q).max(axis=0)
+    over = past_range(np.asarray(qpos)[:, adr], lo, hi).max(axis=0)
     i = int(np.argmax(over))
     return (float(np.degrees(over[i])), names[i]) if over[i] > 0 else (0.0, "")
 

@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from l2m_jax.analysis import stats
+from l2m_jax.measures import PAST_RANGE_DEG
 
 TRAJECTORY_RATE_HZ = 100.0
 
@@ -112,7 +113,6 @@ def write_all(out: Path, log: Path, episodes, plans, results, used, opts, elapse
 def _range_excess(g: pd.DataFrame) -> dict:
     """One event's range excess over its runs (docs/synthesis.md): its distribution (deg), the
     share of runs past :data:`~l2m_jax.measures.PAST_RANGE_DEG`, and the joints that went past."""
-    from l2m_jax.measures import PAST_RANGE_DEG
     x = g["range_excess_deg"].to_numpy(float)
     past = x > PAST_RANGE_DEG
     joints = g["range_excess_joint"][past].value_counts()
@@ -123,7 +123,6 @@ def _range_excess(g: pd.DataFrame) -> dict:
 def _runs_past_range(events: pd.DataFrame) -> float:
     """Share of runs in which some movement took a joint past its range by more than
     :data:`~l2m_jax.measures.PAST_RANGE_DEG`."""
-    from l2m_jax.measures import PAST_RANGE_DEG
     past = events.assign(past=events["range_excess_deg"] > PAST_RANGE_DEG)
     return float(past.groupby("run")["past"].any().mean())
 
@@ -168,7 +167,6 @@ ID_WIDTH = 24   # widest episode id the printed table shows whole
 
 
 def summary_table(summary: dict) -> str:
-    from l2m_jax.measures import PAST_RANGE_DEG
     w = summary["workers"]
     lines = [f"synthesised {summary['runs']} runs of {len(summary['episodes'])} episode(s) "
              f"from {summary['log']} in {summary['wall_time_s']:.1f} s "

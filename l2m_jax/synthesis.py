@@ -309,7 +309,6 @@ def synthesize_batched(plans, opts: Options, progress: bool) -> list[dict]:
         runners = {style: _runner_for(style, posture, opts, need_swipe, backend="mjx")
                    for style in styles}
         r0 = next(iter(runners.values()))
-        ranges = measures.joint_ranges(r0.env.mj_model)
         keys = jax.vmap(lambda r: jax.random.fold_in(jax.random.fold_in(
             jax.random.PRNGKey(opts.seed), ei), r))(jax.numpy.arange(opts.runs))
         state = r0.rest_states(keys)
@@ -327,7 +326,7 @@ def synthesize_batched(plans, opts: Options, progress: bool) -> list[dict]:
             for r, (traj, o) in enumerate(zip(trajs, outs)):
                 row, pm = measures.event_measures(traj, o, task, br.screen, br.config.ctrl_dt,
                                                   br.index.fmax, br.index.free_actuators,
-                                                  bool(in_contact[r]), ranges)
+                                                  bool(in_contact[r]), br.joint_ranges)
                 row.update({"episode": plan.episode_id, "run": r, "event": k, "step": op.event_step,
                             "event_kind": op.event_kind or op.kind, "style": op.style,
                             "target_source": op.source, "start_s": t0[r] * br.config.ctrl_dt})

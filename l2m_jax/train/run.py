@@ -113,7 +113,7 @@ def _progress(row: dict) -> None:
           f"(window {row['window_success']:.3f})  err/succ {row['errors_per_success']:.2f}  "
           f"MT {row['movement_time_s']:.3f}s  level {row['level']} stage {row['stage']}  "
           f"return {row['mean_return']:.1f}  nonfinite {row['nonfinite']}  "
-          f"past range {row.get('past_range', 0.0):.3f} ({row.get('range_excess_deg', 0.0):.1f} deg)",
+          f"past range {row['past_range']:.3f} ({row['range_excess_deg']:.1f} deg)",
           flush=True)
 
 

@@ -22,14 +22,13 @@ TARGETS = [(20, -56), (24, -60), (5, -64), (0, 0)]
 r = Runner({"tap": pol}, solver=MUJOCO_SOLVER)
 t0 = time.time()
 br = BatchedRunner({"tap": pol}, solver=MUJOCO_SOLVER)
-ranges = measures.joint_ranges(br.env.mj_model)
 for tgt in TARGETS:
     task = Task("tap", tgt, 10.0)
     tc, _, oc = r.run(task, noise_on=False)
     s = br.rest_states(jax.random.split(jax.random.PRNGKey(0), 1))
     s, tm, om = br.run(task, s)
     ec = measures.range_excess(tc.qpos, r.joint_ranges)
-    em = measures.range_excess(tm[0].qpos, ranges)
+    em = measures.range_excess(tm[0].qpos, br.joint_ranges)
     n = min(len(tc.t), len(tm[0].t), 30)
     d = np.abs(tc.tip[:n] - tm[0].tip[:n]).max() * 1000
     print(f"{tgt}: cpu {oc.reason} {oc.steps} steps {ec[0]:.1f} deg | mjx {om[0].reason} {om[0].steps} steps {em[0]:.1f} deg | tip apart over first {n} steps {d:.2f} mm | {time.time()-t0:.0f}s", flush=True)
