@@ -146,6 +146,14 @@ def test_reach_finds_screen_points_and_refuses_points_out_of_reach(ckpts, tmp_pa
     assert held["holdable"] and held["hold_max_qacc"] <= reach.TOL_HOLD_QACC
     assert held["hold_tip_error_mm"] < reach.TOL_MM
     assert 0.0 < held["hold_mean_activation"] <= held["hold_max_activation"] <= 0.92
+    # released there, still, with the activations fixed, it stays within a few mm for 0.5 s;
+    # the rest pose with its own activations drifts as little (~7 mm: 0.2 rad/s^2 at rest),
+    # without them it falls away
+    assert held["hold_drift_mm"] < 5.0
+    q0 = kin.q_rest[kin.qadr]
+    tip0 = kin.runner.rest_state().tip_pos
+    rest_drift = kin.drift(q0, kin.act_rest, tip0)
+    assert rest_drift < 15.0 and kin.drift(q0, 0.0 * kin.act_rest, tip0) > 4 * rest_drift
     weak = kin.qacc(kin.q_rest[kin.qadr], 0.0 * kin.act_rest)   # no muscle at all: it falls
     assert np.abs(weak).max() > 10 * reach.TOL_HOLD_QACC
     rc = reach.main(["--grid", "1", "2", "--starts", "1", "--no-hold",
@@ -153,6 +161,28 @@ def test_reach_finds_screen_points_and_refuses_points_out_of_reach(ckpts, tmp_pa
     doc = json.loads((tmp_path / "reach.json").read_text())
     assert rc == 0 and doc["points"] == 2 and len(doc["cells"]) == 2 and "commit" in doc
     assert doc["holdable"] is None and "holdable" not in doc["cells"][0]
+    assert doc["margin_deg"] == 0.0 and "deviation_r" in doc["margin_joints"]
+
+
+def test_reach_keeps_a_margin_inside_the_joint_ranges(ckpts):
+    """--margin-deg: the chosen joints' bounds shrink (the couplings' driven joints keep
+    theirs), the postures found keep the margin, and a margin wider than a range is refused
+    by name."""
+    from experiments import reach
+    from l2m_jax import policy as policy_lib
+    from l2m_jax.runner import Runner
+    runner = Runner({"tap": policy_lib.load(ckpts / "tap_normal.npz")})
+    plain, inside = reach.Kinematics(runner), reach.Kinematics(runner, margin_deg=10.0)
+    free = inside.free
+    assert free.sum() == 7 and not free.all()                     # shoulder 3, elbow, forearm, wrist 2
+    np.testing.assert_allclose(inside.lo[free] - plain.lo[free], np.radians(10.0))
+    np.testing.assert_allclose(inside.hi[~free], plain.hi[~free])
+    gap, joint = plain.margin(plain.range_lo + 1e-9)             # every joint at its lower bound
+    assert abs(gap) < 1e-6 and joint in plain.names
+    corner = inside.solve((27.3, -68.0), starts=2)                # the bottom-right button
+    assert corner["reachable"] and corner["margin_deg"] >= 10.0 - 1e-6
+    with pytest.raises(ValueError, match="deviation_r"):          # its range is 35 deg wide
+        reach.Kinematics(runner, margin_deg=20.0)
 
 
 def test_aim_separates_the_policy_aim_from_the_motor_noise(tmp_path):
