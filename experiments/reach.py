@@ -143,12 +143,19 @@ class Kinematics:
         return float(np.linalg.norm(d.site_xpos[r.index.fingertip_site] - goal) * 1000.0)
 
     def hold(self, target_mm, max_nfev: int = 1000, rounds: int = 3) -> dict:
-        """Posture and activations that hold the fingertip still ``HOLD_ABOVE_MM`` above
-        ``target_mm``: least squares over the joints and the driven muscles' activations of
-        (fingertip error, coupling error, joint accelerations / 10, 0.02 x activations), from
-        the inverse-kinematics posture and the rest activations. Not held means the search
-        found no such posture in ``rounds`` x ``max_nfev`` evaluations, not that none exists."""
-        goal = self._goal(target_mm, HOLD_ABOVE_MM)
+        """Whether the fingertip can be held still ``HOLD_ABOVE_MM`` above ``target_mm``
+        (:meth:`held_posture`'s figures)."""
+        return self.held_posture(target_mm, HOLD_ABOVE_MM, max_nfev, rounds)[2]
+
+    def held_posture(self, target_mm, above_mm: float = HOLD_ABOVE_MM, max_nfev: int = 1000,
+                     rounds: int = 3) -> tuple[np.ndarray, np.ndarray, dict]:
+        """Posture (the full ``qpos``), activations (every actuator) and figures of a posture
+        that holds the fingertip still ``above_mm`` above ``target_mm``: least squares over the
+        joints and the driven muscles' activations of (fingertip error, coupling error, joint
+        accelerations / 10, 0.02 x activations), from the inverse-kinematics posture and the
+        rest activations. Not held means the search found no such posture in ``rounds`` x
+        ``max_nfev`` evaluations, not that none exists."""
+        goal = self._goal(target_mm, above_mm)
         free = self.runner.index.free_actuators
         nq = len(self.qadr)
         ik = self._ik(goal)
@@ -176,11 +183,23 @@ class Kinematics:
             if tip <= TOL_MM and qacc <= TOL_HOLD_QACC:
                 break
         gap, joint = self.margin(q)
-        return {"hold_tip_error_mm": tip, "hold_max_qacc": qacc,
-                "hold_drift_mm": self.drift(q, activations(a), goal),
-                "hold_margin_deg": gap, "hold_margin_joint": joint,
-                "hold_mean_activation": float(a.mean()), "hold_max_activation": float(a.max()),
-                "holdable": bool(tip <= TOL_MM and qacc <= TOL_HOLD_QACC)}
+        qpos = self.q_rest.copy()
+        qpos[self.qadr] = q
+        return qpos, activations(a), {
+            "hold_tip_error_mm": tip, "hold_max_qacc": qacc,
+            "hold_drift_mm": self.drift(q, activations(a), goal),
+            "hold_margin_deg": gap, "hold_margin_joint": joint,
+            "hold_mean_activation": float(a.mean()), "hold_max_activation": float(a.max()),
+            "holdable": bool(tip <= TOL_MM and qacc <= TOL_HOLD_QACC)}
+
+
+def scene_kinematics(name: str, args) -> tuple[Kinematics, dict]:
+    """The :class:`Kinematics` of the scene of the first tap policy ``args`` name (its
+    ``--margin-deg``), and the runners (for the provenance)."""
+    runners, missing = C.runners(args)
+    if not runners:
+        raise SystemExit(f"{name}: no tap policy to take the scene from: {missing}")
+    return Kinematics(next(iter(runners.values())), args.margin_deg), runners
 
 
 def main(argv=None) -> int:
@@ -195,11 +214,8 @@ def main(argv=None) -> int:
                    help="keep the joints the couplings do not drive this far inside their "
                         "ranges (deg; 0)")
     args = p.parse_args(argv)
-    runners, missing = C.runners(args)
-    if not runners:
-        raise SystemExit(f"reach: no tap policy to take the scene from: {missing}")
-    runner = next(iter(runners.values()))
-    kin = Kinematics(runner, args.margin_deg)
+    kin, runners = scene_kinematics("reach", args)
+    runner = kin.runner
     phone = runner.scene_config.phone
     xs, ys = button_grid(phone, *args.grid, args.width)
     rest_qacc = float(np.abs(kin.qacc(kin.q_rest[kin.qadr], kin.act_rest)).max())

@@ -79,6 +79,11 @@ def default_config() -> config_dict.ConfigDict:
     c.swipe = config_dict.ConfigDict(dict(
         min_length_mm=20.0, max_length_mm=100.0, region_radius_mm=8.0,
     ))
+    # Training exploration (l2m_jax.starts): with probability start.prob a fresh (not chained)
+    # episode begins from one of a set of in-range postures held still over the screen instead
+    # of the rest pose; start.postures: the set's .npz (None: the scene's
+    # mjcf/start_postures/{posture}_{hand}.npz). Evaluation always starts from rest.
+    c.start = config_dict.ConfigDict(dict(prob=0.0, postures=config_dict.placeholder(str)))
     c.rest_control = "hold"               # hold: activations that hold the start pose | zero
     c.chain_prob = 0.5                    # after a success, continue from where it ended
     c.bounds = (0.10, 0.16, 0.20)         # out-of-bounds box around the phone, phone frame (m)

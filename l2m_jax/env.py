@@ -34,7 +34,7 @@ import numpy as np
 from flax import struct
 from ml_collections import config_dict
 
-from l2m_jax import control, curriculum, measures, noise, rest, reward, scene, touch
+from l2m_jax import control, curriculum, measures, noise, rest, reward, scene, starts, touch
 from l2m_jax._mjx import mjx
 from l2m_jax.config import OPERATORS, default_config, scene_config  # noqa: F401 (re-exported)
 from l2m_jax.task import (config_layout, effort_rate, goal_world, obs_layout, observation,  # noqa: F401
@@ -143,6 +143,7 @@ class TouchEnv:
         self._range = (jnp.asarray(adr), jnp.asarray(lo, jnp.float32), jnp.asarray(hi, jnp.float32))
         self.rest_u = rest.rest_u(self.scene_config, cfg.rest_control)
         self._rest = self._rest_data()
+        self._starts = self._start_data() if cfg.get("start") and cfg.start.prob > 0 else None
         self._layout = config_layout(idx.nu, cfg)
 
     # ---------------------------------------------------------------- sizes
@@ -184,6 +185,31 @@ class TouchEnv:
         d = d.replace(qpos=jnp.asarray(cpu.qpos, jnp.float32), act=jnp.asarray(cpu.act, jnp.float32),
                       ctrl=jnp.asarray(cpu.ctrl, jnp.float32))
         return jax.jit(mjx.forward)(self.mjx_model, d)
+
+    @_in_physics_precision
+    def _start_data(self):
+        """The start postures (l2m_jax.starts) as a batch of MJX data (leading axis: posture)
+        and their control states."""
+        cfg, idx = self.config, self.index
+        if not 0.0 < cfg.start.prob <= 1.0:
+            raise ValueError(f"env.start.prob must be in [0, 1], not {cfg.start.prob}")
+        if cfg.impl == "warp":
+            raise ValueError("env.start.prob > 0 is not supported under impl='warp' (its data "
+                             "buffers are shared across worlds); use impl='jax'")
+        sc = self.scene_config
+        path = cfg.start.postures or starts.default_path(sc.posture, sc.hand)
+        qpos, act = starts.load(path, self.mj_model)
+        u = starts.control_state(act, idx.masked, idx.mask_u)
+        ctrl = control.control_map(u)
+
+        def one(q, a, c):
+            d = self._rest.replace(qpos=q, qvel=jnp.zeros_like(self._rest.qvel), act=a, ctrl=c)
+            return mjx.forward(self.mjx_model, d)
+
+        data = jax.jit(jax.vmap(one))(jnp.asarray(qpos, jnp.float32),
+                                      jnp.asarray(act, jnp.float32),
+                                      jnp.asarray(ctrl, jnp.float32))
+        return data, jnp.asarray(u)
 
     # ---------------------------------------------------------------- tasks
     def _sample_task(self, key, level):
@@ -230,12 +256,21 @@ class TouchEnv:
         return self._reset_from_rest(rng, level)
 
     def _reset_from_rest(self, rng, level) -> State:
+        """A fresh episode: the rest pose, or with probability ``start.prob`` one of the start
+        postures (drawn uniformly)."""
         rng, k_task = jax.random.split(rng)
-        data = self._rest
+        data, u = self._rest, jnp.asarray(self.rest_u)
+        if self._starts is not None:
+            rng, k_use, k_pick = jax.random.split(rng, 3)
+            start_data, start_u = self._starts
+            i = jax.random.randint(k_pick, (), 0, start_u.shape[0])
+            use = jax.random.uniform(k_use) < self.config.start.prob
+            data = data.where(use, jax.tree_util.tree_map(lambda x: x[i], start_data))
+            u = jnp.where(use, start_u[i], u)
         tip = data.site_xpos[self.index.fingertip_site]
         info = {
             "rng": rng,
-            "u": jnp.asarray(self.rest_u),
+            "u": u,
             "step": jnp.int32(0),
             "level": level,
             "contact": jnp.bool_(False),

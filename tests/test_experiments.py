@@ -185,6 +185,32 @@ def test_reach_keeps_a_margin_inside_the_joint_ranges(ckpts):
         reach.Kinematics(runner, margin_deg=20.0)
 
 
+def test_start_postures_are_held_in_range_and_load_in_the_scene(ckpts, tmp_path):
+    """experiments.start_postures on one screen point: the posture written holds the fingertip
+    20 mm over it with the chosen joints >= 10 deg inside their ranges, and loads (l2m_jax.starts
+    checks it against the scene)."""
+    import mujoco
+    from experiments import start_postures
+    from l2m_jax import policy as policy_lib
+    from l2m_jax import starts
+    from l2m_jax import task as task_lib
+    from l2m_jax.runner import Runner
+    dest = tmp_path / "flat_locked.npz"
+    rc = start_postures.main(["--grid", "1", "1", "--checkpoints", str(ckpts), "--dest", str(dest)])
+    doc = json.loads(dest.with_suffix(".json").read_text())
+    assert rc == 0 and doc["postures"] == 1 and doc["left_out"] == []
+    cell = doc["cells"][0]
+    assert cell["holdable"] and cell["hold_margin_deg"] >= 10.0 - 1e-6
+    runner = Runner({"tap": policy_lib.load(ckpts / "tap_normal.npz")})
+    qpos, act = starts.load(dest, runner.model)
+    runner.data.qpos[:] = qpos[0]
+    mujoco.mj_kinematics(runner.model, runner.data)
+    tip = runner.data.site_xpos[runner.index.fingertip_site]
+    goal = task_lib.phone_mm_to_world(np.array([cell["x_mm"], cell["y_mm"]]), runner.screen)
+    height_mm = (tip - goal) @ runner.screen.rot[:, 2] * 1000.0
+    assert abs(height_mm - 20.0 - 1000.0 * runner.config.scene.fingertip_radius) < 0.5
+
+
 def test_aim_separates_the_policy_aim_from_the_motor_noise(tmp_path):
     """experiments.aim on the shipped accurate policy: pairs are on the screen, the sensor grid
     and apart; with the noise switched off the 'noisy' taps repeat the noise-free one exactly
