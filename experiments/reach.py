@@ -58,6 +58,7 @@ class Kinematics:
         driven = {int(m.eq_obj1id[i]) for i in self.eqs}
         # the joints a posture chooses (the couplings set the others from them), limited ones
         self.free = np.array([j not in driven and bool(m.jnt_limited[j]) for j in self.joints])
+        self.free_names = [n for n, f in zip(self.names, self.free) if f]
         self.margin_deg = float(margin_deg)
         if self.margin_deg < 0:
             raise ValueError(f"margin_deg must be >= 0, not {margin_deg}")
@@ -91,7 +92,13 @@ class Kinematics:
         ranges (the model's, not shrunk by ``margin_deg``), and the joint that has it."""
         gap = np.degrees(np.minimum(q - self.range_lo, self.range_hi - q))[self.free]
         k = int(np.argmin(gap))
-        return float(gap[k]), [n for n, f in zip(self.names, self.free) if f][k]
+        return float(gap[k]), self.free_names[k]
+
+    def qpos(self, q) -> np.ndarray:
+        """The full ``qpos`` of the arm's joint angles ``q`` (the rest pose elsewhere)."""
+        qpos = self.q_rest.copy()
+        qpos[self.qadr] = q
+        return qpos
 
     def _goal(self, target_mm, above_mm: float = 0.0):
         r = self.runner
@@ -125,17 +132,14 @@ class Kinematics:
     def qacc(self, q, act) -> np.ndarray:
         """Accelerations of the arm's joints at rest (qvel = 0) in posture ``q`` with
         activations ``act`` (hand joints left out, as in l2m_jax.rest)."""
-        qpos = self.q_rest.copy()
-        qpos[self.qadr] = q
-        return rest.joint_accelerations(self.m, self.d, qpos, act, self.arm)
+        return rest.joint_accelerations(self.m, self.d, self.qpos(q), act, self.arm)
 
     def drift(self, q, act, goal, seconds: float = DRIFT_S) -> float:
         """Fingertip's distance (mm) from ``goal`` after ``seconds`` of the arm released still
         in posture ``q`` with the excitations held at the activations ``act``."""
         m, d, r = self.m, self.d, self.runner
         mujoco.mj_resetData(m, d)
-        d.qpos[:] = self.q_rest
-        d.qpos[self.qadr] = q
+        d.qpos[:] = self.qpos(q)
         d.act[:] = act
         d.ctrl[:] = act
         for _ in range(int(round(seconds / m.opt.timestep))):
@@ -183,11 +187,10 @@ class Kinematics:
             if tip <= TOL_MM and qacc <= TOL_HOLD_QACC:
                 break
         gap, joint = self.margin(q)
-        qpos = self.q_rest.copy()
-        qpos[self.qadr] = q
-        return qpos, activations(a), {
+        act = activations(a)
+        return self.qpos(q), act, {
             "hold_tip_error_mm": tip, "hold_max_qacc": qacc,
-            "hold_drift_mm": self.drift(q, activations(a), goal),
+            "hold_drift_mm": self.drift(q, act, goal),
             "hold_margin_deg": gap, "hold_margin_joint": joint,
             "hold_mean_activation": float(a.mean()), "hold_max_activation": float(a.max()),
             "holdable": bool(tip <= TOL_MM and qacc <= TOL_HOLD_QACC)}
@@ -234,7 +237,7 @@ def main(argv=None) -> int:
         "cells": cells, "reachable": n_ok, "holdable": n_hold, "points": len(cells),
         "grid": list(args.grid), "width_mm": args.width, "posture": args.posture,
         "joints": len(kin.joints), "coupling_constraints": len(kin.eqs), "tolerance_mm": TOL_MM,
-        "margin_deg": args.margin_deg, "margin_joints": [n for n, f in zip(kin.names, kin.free) if f],
+        "margin_deg": args.margin_deg, "margin_joints": kin.free_names,
         "hold_above_mm": HOLD_ABOVE_MM, "hold_tolerance_qacc": TOL_HOLD_QACC,
         "drift_seconds": DRIFT_S,
         "rest_max_qacc": rest_qacc,

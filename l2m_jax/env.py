@@ -143,7 +143,10 @@ class TouchEnv:
         self._range = (jnp.asarray(adr), jnp.asarray(lo, jnp.float32), jnp.asarray(hi, jnp.float32))
         self.rest_u = rest.rest_u(self.scene_config, cfg.rest_control)
         self._rest = self._rest_data()
-        self._starts = self._start_data() if cfg.get("start") and cfg.start.prob > 0 else None
+        start_prob = cfg.start.prob if cfg.get("start") else 0.0
+        if not 0.0 <= start_prob <= 1.0:
+            raise ValueError(f"env.start.prob must be in [0, 1], not {start_prob}")
+        self._starts = self._start_data() if start_prob > 0 else None
         self._layout = config_layout(idx.nu, cfg)
 
     # ---------------------------------------------------------------- sizes
@@ -188,18 +191,16 @@ class TouchEnv:
 
     @_in_physics_precision
     def _start_data(self):
-        """The start postures (l2m_jax.starts) as a batch of MJX data (leading axis: posture)
-        and their control states."""
+        """The fresh episodes' starts as one table: MJX data and control states with a leading
+        axis, row 0 the rest state, rows 1.. the start postures (l2m_jax.starts)."""
         cfg, idx = self.config, self.index
-        if not 0.0 < cfg.start.prob <= 1.0:
-            raise ValueError(f"env.start.prob must be in [0, 1], not {cfg.start.prob}")
         if cfg.impl == "warp":
             raise ValueError("env.start.prob > 0 is not supported under impl='warp' (its data "
                              "buffers are shared across worlds); use impl='jax'")
         sc = self.scene_config
         path = cfg.start.postures or starts.default_path(sc.posture, sc.hand)
         qpos, act = starts.load(path, self.mj_model)
-        u = starts.control_state(act, idx.masked, idx.mask_u)
+        u = rest.control_state(act, idx.masked, idx.mask_u)
         ctrl = control.control_map(u)
 
         def one(q, a, c):
@@ -209,7 +210,8 @@ class TouchEnv:
         data = jax.jit(jax.vmap(one))(jnp.asarray(qpos, jnp.float32),
                                       jnp.asarray(act, jnp.float32),
                                       jnp.asarray(ctrl, jnp.float32))
-        return data, jnp.asarray(u)
+        data = jax.tree_util.tree_map(lambda r, s: jnp.concatenate([r[None], s]), self._rest, data)
+        return data, jnp.concatenate([jnp.asarray(self.rest_u)[None], jnp.asarray(u)])
 
     # ---------------------------------------------------------------- tasks
     def _sample_task(self, key, level):
@@ -262,11 +264,10 @@ class TouchEnv:
         data, u = self._rest, jnp.asarray(self.rest_u)
         if self._starts is not None:
             rng, k_use, k_pick = jax.random.split(rng, 3)
-            start_data, start_u = self._starts
-            i = jax.random.randint(k_pick, (), 0, start_u.shape[0])
-            use = jax.random.uniform(k_use) < self.config.start.prob
-            data = data.where(use, jax.tree_util.tree_map(lambda x: x[i], start_data))
-            u = jnp.where(use, start_u[i], u)
+            table, table_u = self._starts
+            pick = jax.random.randint(k_pick, (), 1, table_u.shape[0])
+            i = jnp.where(jax.random.uniform(k_use) < self.config.start.prob, pick, 0)
+            data, u = jax.tree_util.tree_map(lambda x: x[i], table), table_u[i]
         tip = data.site_xpos[self.index.fingertip_site]
         info = {
             "rng": rng,

@@ -74,5 +74,12 @@ def rest_u(cfg: scene.SceneConfig, mode: str = "hold") -> np.ndarray:
         return control.initial_u(idx.masked, idx.mask_u).astype(np.float32)
     if mode != "hold":
         raise ValueError(f"rest_control must be 'hold' or 'zero', not {mode!r}")
-    u = control.inverse_control_map(np.clip(_hold(cfg), *ACT_BOUNDS))
-    return np.where(idx.masked, idx.mask_u, u).astype(np.float32)
+    return control_state(_hold(cfg), idx.masked, idx.mask_u)
+
+
+def control_state(act: np.ndarray, masked: np.ndarray, mask_u: np.ndarray) -> np.ndarray:
+    """Relative control state ``u`` whose excitation is ``act`` (so the activations are at
+    their steady state), the masked muscles at their fixed ``mask_u``: the rest pose's, and a
+    start posture's (l2m_jax.starts)."""
+    u = control.inverse_control_map(np.clip(act, *ACT_BOUNDS))
+    return np.where(masked, mask_u, u).astype(np.float32)

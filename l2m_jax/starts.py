@@ -22,7 +22,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from l2m_jax import control, measures, rest, scene
+from l2m_jax import control, measures, scene
 
 DIR = scene.MJCF_DIR / "start_postures"
 RANGE_TOL_RAD = 1e-3      # a stored joint may sit this far past its range (float32 rounding)
@@ -62,7 +62,7 @@ def load(path: str | Path, model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarra
                          f"({lo_a:.4f}, {hi_a:.4f})")
     adr, lo, hi, names = measures.joint_ranges(model)
     q = qpos[:, adr]
-    past = (q < lo - RANGE_TOL_RAD) | (q > hi + RANGE_TOL_RAD)
+    past = measures.past_range(q, lo, hi) > RANGE_TOL_RAD
     if past.any():
         k, j = np.argwhere(past)[0]
         raise ValueError(f"start postures {path}: posture {k} has {names[j]} at "
@@ -70,9 +70,3 @@ def load(path: str | Path, model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarra
                          f"[{np.degrees(lo[j]):.1f}, {np.degrees(hi[j]):.1f}]")
     return qpos, act
 
-
-def control_state(act: np.ndarray, masked: np.ndarray, mask_u: np.ndarray) -> np.ndarray:
-    """Relative control state ``u`` whose excitation is ``act`` (so the activations are at
-    their steady state), the masked muscles at their fixed ``mask_u``."""
-    u = control.inverse_control_map(np.clip(act, *rest.ACT_BOUNDS))
-    return np.where(masked, mask_u, u).astype(np.float32)

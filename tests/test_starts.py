@@ -51,7 +51,7 @@ def test_fresh_episodes_start_from_the_postures_at_the_configured_share(model, t
     from_set = which >= 0
     assert 0.3 < from_set.mean() < 0.7 and {0, 1} <= set(which[from_set].tolist())
     u = np.asarray(s.info["u"])
-    want_u = starts.control_state(act, env.index.masked, env.index.mask_u)
+    want_u = rest.control_state(act, env.index.masked, env.index.mask_u)
     np.testing.assert_allclose(u[from_set], want_u[which[from_set]], atol=1e-6)
     np.testing.assert_allclose(u[~from_set], np.broadcast_to(env.rest_u, u[~from_set].shape),
                                atol=1e-6)

@@ -25,7 +25,7 @@ rows = []
 for tag, solver in (("trained", None), ("mujoco 100/50", MUJOCO_SOLVER)):
     r = Runner({"tap": pol}, solver=solver)
     kin = reach.Kinematics(r, MARGIN_DEG)
-    names = [n for n, f in zip(kin.names, kin.free) if f]
+    names = kin.free_names
     for tgt in TARGETS:
         traj, _, out = r.run(Task("tap", tgt, 10.0), noise_on=False)
         miss = np.linalg.norm(traj.tip_phone[:, :2] * 1000.0 - np.asarray(tgt), axis=1)
