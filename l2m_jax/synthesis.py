@@ -26,6 +26,8 @@ from l2m_jax.logs import Episode, LogError, read_log
 from l2m_jax.policy import PolicyError, load as load_policy
 
 PACKAGE_CHECKPOINTS = Path(__file__).resolve().parent.parent / "checkpoints"
+if not PACKAGE_CHECKPOINTS.exists():  # installed non-editable: the policies ship as package data
+    PACKAGE_CHECKPOINTS = Path(__file__).resolve().parent / "checkpoints"
 STYLES = ("fast", "normal", "accurate")
 
 
