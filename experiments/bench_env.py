@@ -11,8 +11,12 @@ CPU MuJoCo runs the same scene with ``mujoco.rollout`` on every core of this mac
 MjData per thread), with the same solver settings. Prints a table; writes JSON
 (``--out``, default docs/benchmarks/<device>.json).
 
+``--impl cpu`` times the same environment with its physics in CPU MuJoCo on the host
+(``env.impl="cpu"``, l2m_jax/host_physics.py): everything else in the step stays in JAX.
+
 Solver settings: ``default`` is MuJoCo's (Newton, 100 iterations, 50 line-search iterations,
-tolerance 1e-8); ``tuned`` is ours (Newton, 4 / 8, tolerance 1e-6).
+tolerance 1e-8); ``tuned`` is ours (Newton, 4 / 8, tolerance 1e-6); ``8_16`` the converged
+setting the fine-tunes since session 19 train at (8 / 16, tolerance 1e-6).
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from pathlib import Path
 SOLVERS = {
     "default": dict(iterations=100, ls_iterations=50, tolerance=1e-8),
     "tuned": dict(iterations=4, ls_iterations=8, tolerance=1e-6),
+    "8_16": dict(iterations=8, ls_iterations=16, tolerance=1e-6),
 }
 
 
@@ -120,8 +125,8 @@ def bench_cpu(hand: str, solver: str, nstep: int = 500) -> dict:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--variants", default="full:tuned,locked:tuned,full:default",
-                   help="comma-separated hand:solver pairs (hand full|locked, solver tuned|default)")
-    p.add_argument("--impl", default="jax", help="comma-separated MJX implementations: jax,warp")
+                   help="comma-separated hand:solver pairs (hand full|locked, solver tuned|8_16|default)")
+    p.add_argument("--impl", default="jax", help="comma-separated physics implementations: jax,warp (MJX), cpu (host)")
     p.add_argument("--batch-sizes", type=int, nargs="+", default=[256, 1024, 4096, 16384])
     p.add_argument("--full-sweep-variant", default="full:tuned",
                    help="variant swept over all batch sizes; others run at --other-batch only")

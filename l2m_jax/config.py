@@ -36,7 +36,8 @@ def default_config() -> config_dict.ConfigDict:
         screen_depth_mm=30.0,
         phone_pos=config_dict.placeholder(tuple), phone_tilt=config_dict.placeholder(float),
     ))
-    c.impl = "jax"                        # MJX implementation: jax | warp
+    c.impl = "jax"                        # physics: MJX jax | warp, or cpu (host CPU MuJoCo)
+    c.host_threads = None                 # impl="cpu": threads stepping the worlds (None: all cores)
     # impl="warp" only: contact slots of all worlds together (MJX make_data's naconmax). None:
     # TouchEnv(worlds=N) sizes it, N x the scene's contacts per world (the trainer passes num_envs)
     c.naconmax = config_dict.placeholder(int)

@@ -34,12 +34,17 @@ import numpy as np
 from flax import struct
 from ml_collections import config_dict
 
-from l2m_jax import control, curriculum, measures, noise, rest, reward, scene, starts, touch
+from l2m_jax import (control, curriculum, host_physics, measures, noise, rest, reward, scene,
+                     starts, touch)
 from l2m_jax._mjx import mjx
 from l2m_jax.config import OPERATORS, default_config, scene_config  # noqa: F401 (re-exported)
 from l2m_jax.task import (config_layout, effort_rate, goal_world, obs_layout, observation,  # noqa: F401
                           phone_mm_to_world, swipe_max_length, swipe_start_bounds,
                           task_events, SWIPE_DIRECTIONS)
+
+
+#: physics implementations: MJX's (jax, warp), or CPU MuJoCo on the host (cpu)
+IMPLS = ("jax", "warp", "cpu")
 
 
 @struct.dataclass
@@ -124,8 +129,15 @@ class TouchEnv:
         self.index = scene.scene_index(self.mj_model)
         self.phone = self.scene_config.phone
         self.screen = touch.Screen.from_scene(self.index, self.phone)
+        if cfg.impl not in IMPLS:
+            raise ValueError(f"env.impl must be one of {IMPLS}, not {cfg.impl!r}")
+        # impl="cpu": the physics steps in CPU MuJoCo on the host (l2m_jax.host_physics); the
+        # state is still MJX data (of the jax implementation), of which the step updates the
+        # fields the environment reads
+        self._mjx_impl = "jax" if cfg.impl == "cpu" else cfg.impl
         self._physics_model = _with_jacobian(self.mj_model, cfg.get("jacobian", "auto"))
-        self.mjx_model = mjx.put_model(self._physics_model, impl=cfg.impl)
+        self.mjx_model = mjx.put_model(self._physics_model, impl=self._mjx_impl)
+        self._host = self._host_physics(cfg) if cfg.impl == "cpu" else None
         self.contacts_per_world = max_contacts(self.mj_model)
         self.naconmax = _naconmax(cfg, worlds, self.contacts_per_world)
         self.levels = curriculum.level_table(cfg.curriculum.levels)
@@ -184,7 +196,7 @@ class TouchEnv:
         # its kernels write past them. (The jax implementation keeps the layout it always had.)
         like = self._physics_model if self.config.impl == "warp" else self.mj_model
         sizes = {} if self.naconmax is None else {"naconmax": self.naconmax}
-        d = mjx.make_data(like, impl=self.config.impl, **sizes)
+        d = mjx.make_data(like, impl=self._mjx_impl, **sizes)
         d = d.replace(qpos=jnp.asarray(cpu.qpos, jnp.float32), act=jnp.asarray(cpu.act, jnp.float32),
                       ctrl=jnp.asarray(cpu.ctrl, jnp.float32))
         return jax.jit(mjx.forward)(self.mjx_model, d)
@@ -384,11 +396,37 @@ class TouchEnv:
         over = jnp.max(measures.past_range(qpos[adr], lo, hi, xp=jnp))
         return jnp.degrees(jnp.maximum(over, 0.0))
 
+    def _host_physics(self, cfg) -> host_physics.HostPhysics:
+        """CPU MuJoCo for ``impl="cpu"``: the replay's model of the same scene (its sizes and
+        actuator order checked against the MJX model's)."""
+        model = scene.cpu_model(self.scene_config)
+        m = self.mj_model
+        for k in ("nq", "nv", "nu", "na"):
+            if getattr(model, k) != getattr(m, k):
+                raise ValueError(f"impl='cpu': the CPU model's {k} ({getattr(model, k)}) is not "
+                                 f"the MJX model's ({getattr(m, k)})")
+        names = [mujoco.mj_id2name(x, mujoco.mjtObj.mjOBJ_ACTUATOR, i)
+                 for x in (model, m) for i in range(m.nu)]
+        if names[:m.nu] != names[m.nu:]:
+            raise ValueError("impl='cpu': the CPU model's actuators are not the MJX model's")
+        site = scene.scene_index(model).fingertip_site
+        return host_physics.HostPhysics(model, self.n_substeps, site,
+                                        threads=cfg.get("host_threads"))
+
     def _physics(self, data, ctrl):
         """``n_substeps`` MJX steps. Also returns whether MuJoCo Warp's shared contact buffer
         overflowed in any of them (contacts past ``naconmax`` are dropped: wrong physics);
-        always False under ``jax``, whose contact arrays are per world and of fixed size."""
+        always False under ``jax``, whose contact arrays are per world and of fixed size.
+        Under ``impl="cpu"`` CPU MuJoCo takes the steps (:mod:`l2m_jax.host_physics`)."""
         data = data.replace(ctrl=ctrl)
+        if self._host is not None:
+            qpos, qvel, act, warm, tip, force = self._host(data.qpos, data.qvel, data.act,
+                                                           data.qacc_warmstart, ctrl)
+            site_xpos = data.site_xpos.at[self.index.fingertip_site].set(tip)
+            data = data.replace(qpos=qpos, qvel=qvel, act=act, qacc_warmstart=warm,
+                                site_xpos=site_xpos, actuator_force=force,
+                                time=data.time + self.n_substeps * self.config.sim_dt)
+            return data, jnp.float32(0.0)
 
         def body(carry, _):
             d, over = carry
