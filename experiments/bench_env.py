@@ -174,7 +174,7 @@ def main(argv=None) -> int:
         for hand, solver in variants:
             r = bench_cpu(hand, solver)
             rows.append(r)
-            print(f"cpu   {hand:6s} {solver:7s} {r['threads']:3d} threads: "
+            print(f"mujoco {hand:6s} {solver:7s} {r['threads']:3d} threads (rollout): "
                   f"{r['env_steps_per_s']:>12,.0f} env steps/s "
                   f"{r['physics_steps_per_s']:>13,.0f} physics steps/s", flush=True)
 

@@ -405,9 +405,10 @@ class TouchEnv:
             if getattr(model, k) != getattr(m, k):
                 raise ValueError(f"impl='cpu': the CPU model's {k} ({getattr(model, k)}) is not "
                                  f"the MJX model's ({getattr(m, k)})")
-        names = [mujoco.mj_id2name(x, mujoco.mjtObj.mjOBJ_ACTUATOR, i)
-                 for x in (model, m) for i in range(m.nu)]
-        if names[:m.nu] != names[m.nu:]:
+        def actuators(x):
+            return [mujoco.mj_id2name(x, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(x.nu)]
+
+        if actuators(model) != actuators(m):
             raise ValueError("impl='cpu': the CPU model's actuators are not the MJX model's")
         site = scene.scene_index(model).fingertip_site
         return host_physics.HostPhysics(model, self.n_substeps, site,

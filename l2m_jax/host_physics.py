@@ -60,9 +60,9 @@ class HostPhysics:
         """Step a batch (leading axes alike, or broadcastable) and return :data:`OUTPUTS`,
         float32, with the batch's leading axes."""
         ins = [np.asarray(x) for x in (qpos, qvel, act, qacc_warmstart, ctrl)]
-        m = self.model
-        width = (m.nq, m.nv, m.na, m.nv, m.nu)
-        for x, w, name in zip(ins, width, ("qpos", "qvel", "act", "qacc_warmstart", "ctrl")):
+        names = OUTPUTS[:4] + ("ctrl",)
+        width = [self.sizes[k] for k in OUTPUTS[:4]] + [self.model.nu]
+        for x, w, name in zip(ins, width, names):
             if x.shape[-1:] != (w,):
                 raise ValueError(f"host physics: {name} has shape {x.shape}, its last axis "
                                  f"must be {w}")
