@@ -15,7 +15,10 @@ This script
    binary model assets found in step 1; RECORD is regenerated;
 3. writes the MJX wheel (`mujoco_mjx-*.whl` in OUT_DIR, if there) again without
    `mujoco/mjx/test_data/` (only MJX's tests and command-line tools read it), RECORD regenerated;
-4. installs the slim wheels into /tmp/slimcheck and, in a fresh interpreter with those copies
+4. writes the MuJoCo wheel (`mujoco-*.whl` in OUT_DIR, if there; 27 MB) again without
+   `mujoco/experimental/` (15 MB: MuJoCo Studio, its web assets and ImGui bindings, which no
+   module of MuJoCo, MJX or ours imports), RECORD regenerated;
+5. installs the slim wheels into /tmp/slimcheck and, in a fresh interpreter with those copies
    first on the path (MJX's ahead of the installed one inside the `mujoco` package), compiles the
    four scenes for MuJoCo and MJX and compares their sizes with the full packages'.
 
@@ -53,6 +56,10 @@ PROBE = r"""
 import json, os, sys
 sys.path.insert(0, sys.argv[2])
 import mujoco
+if mujoco.__file__.startswith(sys.argv[1]):
+    assert not os.path.exists(os.path.join(os.path.dirname(mujoco.__file__), "experimental"))
+    import mujoco.rollout, mujoco.renderer
+    print("slim mujoco loaded from", mujoco.__file__)
 if os.path.isdir(os.path.join(sys.argv[1], "mujoco", "mjx")):
     mujoco.__path__.insert(0, os.path.join(sys.argv[1], "mujoco"))
     import mujoco.mjx
@@ -62,9 +69,15 @@ import myo_sim
 from slim_wheels import scene_sizes
 assert myo_sim.__file__.startswith(sys.argv[1]), myo_sim.__file__
 print(myo_sim.__file__)
+from l2m_jax import host_physics, scene
+m = scene.cpu_model(scene.SceneConfig())
+d = mujoco.MjData(m)
+mujoco.mj_step(m, d, 10)
+assert d.time > 0 and all(map(float.__eq__, d.qpos, d.qpos)), "stepping failed"
 print(json.dumps(scene_sizes()))
 """
 MJX_UNREAD = "mujoco/mjx/test_data/"
+MUJOCO_UNREAD = "mujoco/experimental/"
 
 
 def scene_sizes() -> dict:
@@ -198,10 +211,20 @@ def check_record(wheel: Path) -> None:
         assert rows[record_name] == f"{record_name},,"
 
 
-def verify(wheels: list[Path], reference: dict) -> bool:
+def verify(wheels: list[Path], reference: dict, mujoco_slim: bool = False) -> bool:
+    """Install the slim wheels into CHECK_DIR and build the four scenes from there. The MuJoCo
+    wheel is for the GPU host's Python (3.12), maybe not this one's: with `mujoco_slim`, the
+    installed MuJoCo (the same version) is copied in instead, less what its slim wheel drops."""
     shutil.rmtree(CHECK_DIR, ignore_errors=True)
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-index", "--no-deps",
                     "--target", str(CHECK_DIR), *map(str, wheels)], check=True)
+    if mujoco_slim:
+        import mujoco
+        src = Path(mujoco.__file__).resolve().parent
+        unread = MUJOCO_UNREAD.removeprefix("mujoco/").rstrip("/")
+        shutil.copytree(src, CHECK_DIR / "mujoco", dirs_exist_ok=True,
+                        ignore=lambda d, names: [n for n in names if Path(d) == src
+                                                 and n in (unread, "mjx")])
     env = dict(os.environ, PYTHONPATH=f"{CHECK_DIR}{os.pathsep}{REPO}")
     run = subprocess.run([sys.executable, "-c", PROBE, str(CHECK_DIR), str(REPO / "tools")],
                          env=env, cwd="/", capture_output=True, text=True)
@@ -209,7 +232,7 @@ def verify(wheels: list[Path], reference: dict) -> bool:
         print(run.stdout, run.stderr, sep="\n")
         return False
     for line in run.stdout.splitlines():
-        if line.startswith("slim mjx"):
+        if line.startswith(("slim mjx", "slim mujoco")):
             print(line)
     where, result = run.stdout.strip().splitlines()[-2:]
     result = json.loads(result)
@@ -264,9 +287,18 @@ def main() -> None:
         slim.append(mjx_wheel)
     else:
         print(f"no {mjx_wheel.name} in {out_dir} (the installed mujoco-mjx's version): left alone")
+    mujoco_wheels = sorted(out_dir.glob(f"mujoco-{version('mujoco')}-*.whl"))
+    for wheel in mujoco_wheels:
+        before = wheel.stat().st_size
+        dropped = write_slim(wheel, wheel, lambda n: not n.startswith(MUJOCO_UNREAD))
+        after = wheel.stat().st_size
+        print(f"dropped {len(dropped)} files; {wheel.name}: {before / 1e6:.2f} MB -> "
+              f"{after / 1e6:.2f} MB")
+    if not mujoco_wheels:
+        print(f"no mujoco-{version('mujoco')} wheel in {out_dir}: left alone")
     total = sum(p.stat().st_size for p in out_dir.glob("*.whl"))
     print(f"all wheels in {out_dir}: {total / 1e6:.2f} MB ({total / 2**20:.2f} MiB)")
-    if not verify(slim, reference):
+    if not verify(slim, reference, mujoco_slim=bool(mujoco_wheels)):
         raise SystemExit("verification FAILED: the slim wheels do not build the same scenes")
     print("verification passed: nq/nu/nmesh (and mesh vertices, textures) match the full packages")
 
