@@ -440,3 +440,27 @@ def test_lr_from_here_goes_on_where_the_last_leg_was(tmp_path):
     short.total_steps = 30 * ppo.steps_per_iteration(short)
     with pytest.raises(ValueError, match="raise --total-steps"):
         run_lib.lr_from_here(tmp_path, prev, short, "last", resume=True)
+
+
+def test_plot_training_compares_runs_at_equal_steps_and_names_bad_input(tmp_path):
+    """`experiments.plot_training --compare` draws a committed run's curve beside another run's
+    (cut to the other's range), and a malformed option or file is named."""
+    import pandas as pd
+
+    from experiments import plot_training
+
+    ref = Path(__file__).parent.parent / "docs" / "training" / "tap_normal_metrics.csv"
+    short = pd.read_csv(ref).head(8)
+    assert short["env_steps"].max() < pd.read_csv(ref)["env_steps"].max()
+    short.to_csv(tmp_path / "metrics.csv", index=False)
+    out = tmp_path / "curve.png"
+    assert plot_training.main([str(tmp_path / "metrics.csv"), "--out", str(out),
+                               "--compare", f"{ref}=GPU"]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for bad, says in ((f"{ref}", "expected METRICS=LABEL"), ("nope.csv=x", "no file nope.csv")):
+        with pytest.raises(SystemExit, match=says):
+            plot_training.main([str(tmp_path / "metrics.csv"), "--out", str(out), "--compare", bad])
+    (tmp_path / "other.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(SystemExit, match="other.csv: not a training metrics.csv"):
+        plot_training.main([str(tmp_path / "metrics.csv"), "--out", str(out),
+                            "--compare", f"{tmp_path / 'other.csv'}=x"])
