@@ -29,10 +29,14 @@ class BatchedRunner:
     """Runs motor operators for many worlds at once on MJX (GPU, or CPU for tests)."""
 
     def __init__(self, policies: dict[str, Policy], devices: int | None = None,
-                 solver: dict | None = None):
+                 solver: dict | None = None, impl: str = "jax"):
         """``solver``: constraint-solver settings to replay with instead of the trained ones,
-        as for :class:`l2m_jax.runner.Runner` (e.g. :data:`l2m_jax.runner.MUJOCO_SOLVER`)."""
+        as for :class:`l2m_jax.runner.Runner` (e.g. :data:`l2m_jax.runner.MUJOCO_SOLVER`).
+        ``impl``: the batch's physics (``env.impl``: MJX ``"jax"`` or ``"warp"``, or ``"cpu"``,
+        host MuJoCo). It is this backend's choice, not the policy's: a policy trained with its
+        physics on the host (``impl="cpu"``) or on warp replays on MJX unless asked otherwise."""
         base = replay_config(policies, solver=solver)
+        base.impl = impl
         self.envs, self.params = {}, {}
         for op, pol in policies.items():
             cfg = base.copy_and_resolve_references()

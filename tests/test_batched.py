@@ -94,3 +94,21 @@ def test_mjx_backend_replays_at_a_chosen_solver(setup):
     assert (trained["iterations"], trained["ls_iterations"]) != (100, 50)
     with pytest.raises(ValueError, match="unknown entries.*'timestep'"):
         BatchedRunner({"tap": pol}, solver={"timestep": 0.001})
+
+
+def test_mjx_backend_runs_mjx_whatever_physics_the_policy_trained_on(tmp_path):
+    """A policy trained with its physics on the host (``env.impl="cpu"``) replays on MJX in the
+    batched backend (the impl is a compute choice, not part of the policy), unless the runner
+    is asked for another."""
+    from l2m_jax import policy
+    from l2m_jax.batched import BatchedRunner
+    path = write_policy(tmp_path / "tap_normal.npz", hand="locked", seed=3)
+    pol = policy.load(path)
+    pol.meta["env_config"]["impl"] = "cpu"
+    br = BatchedRunner({"tap": pol})
+    assert br.config.impl == "jax" and br.env._host is None
+    assert pol.env_config["impl"] == "cpu"
+    host = BatchedRunner({"tap": pol}, impl="cpu")
+    assert host.config.impl == "cpu" and host.env._host is not None
+    with pytest.raises(ValueError, match="impl"):
+        BatchedRunner({"tap": pol}, impl="gpu")
