@@ -1,7 +1,7 @@
 """Success of the shipped operators on the issue's bar: taps on 10 mm buttons anywhere on the
 screen and swipes of 20-100 mm in the four directions, from rest and chained (each movement
 from where the previous one ended), within the episode limit, with motor noise; rates with
-Wilson 95 % intervals.
+Wilson 95 % intervals; taps also per horizontal band of the screen (`by_row_mm`, top first).
 
     python -m experiments.success [--styles accurate normal fast] [--runs 200] [--width 10]
         [--posture flat|handheld] [--no-swipe]
@@ -39,8 +39,11 @@ def main(argv=None) -> int:
         for start in ("rest", "chained"):
             d = _with_ci(evaluate.tap_success(runner, args.width, args.runs, seed=args.seed,
                                               chained=start == "chained"))
+            d["by_row_mm"] = {k: _with_ci(v) if v["n"] else v for k, v in d["by_row_mm"].items()}
             taps[style][start] = d
-            lines.append(_line(f"tap {style} {args.width:g} mm from {start}", d))
+            rows = ", ".join(f"{k}: {v['successes']}/{v['n']}" for k, v in d["by_row_mm"].items())
+            lines.append(_line(f"tap {style} {args.width:g} mm from {start}", d)
+                         + f" [rows, y mm: {rows}]")
             print(lines[-1], flush=True)
     swipe, swipe_missing = {}, None
     if not args.no_swipe:

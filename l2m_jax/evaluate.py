@@ -68,7 +68,26 @@ def tap_success(runner: Runner, width_mm: float = 10.0, n: int = 200, seed: int 
     return {**d, "width_mm": width_mm, "chained": chained,
             "errors_per_success": float(sum(x["errors"] for x in rows) / max(d["successes"], 1)),
             "movement_time_s_median": float(np.median(times)) if times else None,
+            "by_row_mm": by_row(rows, runner.scene_config.phone, width_mm),
             "runs": rows}
+
+
+def row_edges(phone, width_mm: float, n_rows: int = 4) -> np.ndarray:
+    """Edges (mm, phone frame, top first) of ``n_rows`` equal horizontal bands of the screen
+    over where a ``width_mm`` button's centre may lie (:func:`button_room`)."""
+    half_y = button_room(phone, width_mm)[1]
+    return np.linspace(half_y, -half_y, n_rows + 1)
+
+
+def by_row(rows: list[dict], phone, width_mm: float, n_rows: int = 4) -> dict:
+    """The taps of ``rows`` tallied per horizontal band of the screen (:func:`row_edges`), top
+    first, keyed by the band's y range in mm ("67 to 33.5", ...): where on the screen the
+    failures are. A target on an edge between two bands counts in the lower one."""
+    edges = row_edges(phone, width_mm, n_rows)
+    height = (edges[0] - edges[-1]) / n_rows
+    band = [int(np.clip((edges[0] - x["target_mm"][1]) // height, 0, n_rows - 1)) for x in rows]
+    return {f"{hi:g} to {lo:g}": _tally([x for x, b in zip(rows, band) if b == i])
+            for i, (hi, lo) in enumerate(zip(edges[:-1], edges[1:]))}
 
 
 def random_swipes(rng: np.random.Generator, n: int, phone, region_radius_mm: float = 8.0,

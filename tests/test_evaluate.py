@@ -41,3 +41,25 @@ def test_random_swipes_cover_the_four_directions_and_lengths_that_fit():
 def test_random_swipes_refuse_a_screen_too_small():
     with pytest.raises(ValueError, match="does not fit"):
         evaluate.random_swipes(np.random.default_rng(0), 4, PHONE, 8.0, 200.0, 300.0)
+
+
+def test_taps_are_tallied_in_the_screen_band_of_their_target():
+    """`by_row`: four equal bands over where a button's centre may lie, top first; a target on
+    an edge between bands counts in the lower one, one rounded just past the top or bottom edge
+    (the 1.25 mm grid) in the outer band; every tap in exactly one band."""
+    edges = evaluate.row_edges(PHONE, 10.0)
+    half = evaluate.button_room(PHONE, 10.0)[1]
+    assert edges[0] == pytest.approx(half) and edges[-1] == pytest.approx(-half)
+    ys = [half + 0.5, half, edges[1], (edges[1] + edges[2]) / 2, 0.0, edges[3], -half - 0.5,
+          -half]
+    want = [0, 0, 1, 1, 2, 3, 3, 3]
+    rows = [{"target_mm": [0.0, y], "success": i % 2 == 0, "reason": "success" if i % 2 == 0
+             else "timeout"} for i, y in enumerate(ys)]
+    got = evaluate.by_row(rows, PHONE, 10.0)
+    keys = list(got)
+    assert len(keys) == 4 and keys[0].startswith(f"{edges[0]:g} to ")
+    for band, key in enumerate(keys):
+        mine = [r for r, w in zip(rows, want) if w == band]
+        assert got[key]["n"] == len(mine)
+        assert got[key]["successes"] == sum(r["success"] for r in mine)
+    assert sum(v["n"] for v in got.values()) == len(rows)
