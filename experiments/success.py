@@ -22,6 +22,11 @@ def _with_ci(d: dict) -> dict:
     return {**d, "ci95": [ci.lo, ci.hi]}
 
 
+def _groups_with_ci(groups: dict) -> dict:
+    """:func:`_with_ci` for each non-empty group of a breakdown (rows, directions, lengths)."""
+    return {k: _with_ci(v) if v["n"] else v for k, v in groups.items()}
+
+
 def _line(name: str, d: dict) -> str:
     return (f"{name}: {100 * d['success_rate']:.1f} % ({d['successes']}/{d['n']}, CI "
             f"{100 * d['ci95'][0]:.1f}-{100 * d['ci95'][1]:.1f})")
@@ -39,7 +44,7 @@ def main(argv=None) -> int:
         for start in ("rest", "chained"):
             d = _with_ci(evaluate.tap_success(runner, args.width, args.runs, seed=args.seed,
                                               chained=start == "chained"))
-            d["by_row_mm"] = {k: _with_ci(v) if v["n"] else v for k, v in d["by_row_mm"].items()}
+            d["by_row_mm"] = _groups_with_ci(d["by_row_mm"])
             taps[style][start] = d
             rows = ", ".join(f"{k}: {v['successes']}/{v['n']}" for k, v in d["by_row_mm"].items())
             lines.append(_line(f"tap {style} {args.width:g} mm from {start}", d)
@@ -62,10 +67,8 @@ def main(argv=None) -> int:
                                            chained=start == "chained")
                 rows = d.pop("runs")
                 d = _with_ci(d)
-                d["by_direction"] = {k: _with_ci(v) if v["n"] else v
-                                     for k, v in d["by_direction"].items()}
-                d["by_length_mm"] = {k: _with_ci(v) if v["n"] else v
-                                     for k, v in d["by_length_mm"].items()}
+                d["by_direction"] = _groups_with_ci(d["by_direction"])
+                d["by_length_mm"] = _groups_with_ci(d["by_length_mm"])
                 d["runs"] = rows
                 swipe[start] = d
                 per = ", ".join(f"{k} {100 * v['success_rate']:.0f} %"

@@ -75,7 +75,7 @@ def test_success_reports_taps_and_swipes_with_intervals(ckpts, tmp_path):
     assert all(v["n"] == 1 for v in rest["by_direction"].values())
     assert sum(v["n"] for v in rest["by_length_mm"].values()) == 4
     assert doc["swipes"]["chained"]["chained"] and doc["missing_swipe"] is None
-    # taps per band of the screen, top first: each tap in the band its target's y falls in
+    # taps per band of the screen: four adjoining bands, top first, each tap counted once
     for d in doc["taps"]["normal"].values():
         bands = [(float(k.split(" to ")[0]), float(k.split(" to ")[1]), v)
                  for k, v in d["by_row_mm"].items()]
@@ -83,6 +83,12 @@ def test_success_reports_taps_and_swipes_with_intervals(ckpts, tmp_path):
         assert all(a[1] == b[0] for a, b in zip(bands, bands[1:]))
         assert sum(v["n"] for *_, v in bands) == 4
         assert sum(v["successes"] for *_, v in bands) == d["successes"]
+    # every run is on record: target, and where a chained one started (after a success only)
+    taps = doc["taps"]["normal"]
+    assert all(len(r["target_mm"]) == 2 and r["from_mm"] is None for r in taps["rest"]["runs"])
+    for runs in (taps["chained"]["runs"], doc["swipes"]["chained"]["runs"]):
+        assert len(runs) == 4 and runs[0]["from_mm"] is None
+        assert all((b["from_mm"] is not None) == a["success"] for a, b in zip(runs, runs[1:]))
 
 
 def test_aitw_demo_runs(ckpts, tmp_path):

@@ -69,11 +69,12 @@ import myo_sim
 from slim_wheels import scene_sizes
 assert myo_sim.__file__.startswith(sys.argv[1]), myo_sim.__file__
 print(myo_sim.__file__)
-from l2m_jax import host_physics, scene
+import numpy as np
+from l2m_jax import host_physics, scene  # noqa: F401  (host physics imports with these copies)
 m = scene.cpu_model(scene.SceneConfig())
 d = mujoco.MjData(m)
 mujoco.mj_step(m, d, 10)
-assert d.time > 0 and all(map(float.__eq__, d.qpos, d.qpos)), "stepping failed"
+assert d.time > 0 and np.isfinite(d.qpos).all(), "stepping failed"
 print(json.dumps(scene_sizes()))
 """
 MJX_UNREAD = "mujoco/mjx/test_data/"
@@ -248,6 +249,20 @@ def verify(wheels: list[Path], reference: dict, mujoco_slim: bool = False) -> bo
     return ok
 
 
+def drop_folder(out_dir: Path, pattern: str, unread: str) -> list[Path]:
+    """Rewrite in place each wheel in ``out_dir`` matching ``pattern`` (the installed version)
+    without its members under ``unread``; the wheels rewritten."""
+    wheels = sorted(out_dir.glob(pattern))
+    for wheel in wheels:
+        before = wheel.stat().st_size
+        dropped = write_slim(wheel, wheel, lambda n: not n.startswith(unread))
+        print(f"dropped {len(dropped)} files; {wheel.name}: {before / 1e6:.2f} MB -> "
+              f"{wheel.stat().st_size / 1e6:.2f} MB")
+    if not wheels:
+        print(f"no {pattern} in {out_dir} (the installed version): left alone")
+    return wheels
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("out_dir", nargs="?", default=str(REPO / ".whl"))
@@ -277,25 +292,9 @@ def main() -> None:
           f"(saves {(before - after) / 1e6:.2f} MB)")
 
     slim = [dst]
-    mjx_wheel = out_dir / f"mujoco_mjx-{version('mujoco-mjx')}-py3-none-any.whl"
-    if mjx_wheel.is_file():
-        before = mjx_wheel.stat().st_size
-        dropped = write_slim(mjx_wheel, mjx_wheel, lambda n: not n.startswith(MJX_UNREAD))
-        after = mjx_wheel.stat().st_size
-        print(f"dropped {len(dropped)} files; {mjx_wheel.name}: {before / 1e6:.2f} MB -> "
-              f"{after / 1e6:.2f} MB")
-        slim.append(mjx_wheel)
-    else:
-        print(f"no {mjx_wheel.name} in {out_dir} (the installed mujoco-mjx's version): left alone")
-    mujoco_wheels = sorted(out_dir.glob(f"mujoco-{version('mujoco')}-*.whl"))
-    for wheel in mujoco_wheels:
-        before = wheel.stat().st_size
-        dropped = write_slim(wheel, wheel, lambda n: not n.startswith(MUJOCO_UNREAD))
-        after = wheel.stat().st_size
-        print(f"dropped {len(dropped)} files; {wheel.name}: {before / 1e6:.2f} MB -> "
-              f"{after / 1e6:.2f} MB")
-    if not mujoco_wheels:
-        print(f"no mujoco-{version('mujoco')} wheel in {out_dir}: left alone")
+    slim += drop_folder(out_dir, f"mujoco_mjx-{version('mujoco-mjx')}-py3-none-any.whl",
+                        MJX_UNREAD)
+    mujoco_wheels = drop_folder(out_dir, f"mujoco-{version('mujoco')}-*.whl", MUJOCO_UNREAD)
     total = sum(p.stat().st_size for p in out_dir.glob("*.whl"))
     print(f"all wheels in {out_dir}: {total / 1e6:.2f} MB ({total / 2**20:.2f} MiB)")
     if not verify(slim, reference, mujoco_slim=bool(mujoco_wheels)):
