@@ -62,6 +62,8 @@ def default_config() -> config_dict.ConfigDict:
         shaping_budget=900.0,             # bound on an episode's shaping; None: paper's weights unscaled
         end_on_wrong_touch=False,         # training variant: a tap's wrong touch-down ends it as a failure
         dist_scale=0.25, jerk_scale=500.0,
+        # not in the paper: a cost on the posture's joints near their range's bounds (reward.py)
+        w_joint_limit=0.0, limit_margin_deg=5.0,
     ))
     c.curriculum = config_dict.ConfigDict(dict(
         levels=DEFAULT_LEVELS, start_level=0, threshold=0.92, min_episodes=4096,

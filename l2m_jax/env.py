@@ -153,6 +153,12 @@ class TouchEnv:
         self._fmax = jnp.asarray(idx.fmax, jnp.float32)
         adr, lo, hi, _ = measures.joint_ranges(self.mj_model)   # for the range excess
         self._range = (jnp.asarray(adr), jnp.asarray(lo, jnp.float32), jnp.asarray(hi, jnp.float32))
+        adr, lo, hi, _ = measures.posture_joints(self.mj_model)  # for the joint-limit cost
+        self._posture = (jnp.asarray(adr), jnp.asarray(lo, jnp.float32), jnp.asarray(hi, jnp.float32))
+        margin = cfg.reward.get("limit_margin_deg", 5.0)
+        if not margin > 0:
+            raise ValueError(f"env.reward.limit_margin_deg must be > 0, not {margin}")
+        self._limit_margin = float(np.radians(margin))
         self.rest_u = rest.rest_u(self.scene_config, cfg.rest_control)
         self._rest = self._rest_data()
         start_prob = cfg.start.prob if cfg.get("start") else 0.0
@@ -343,7 +349,8 @@ class TouchEnv:
                          jnp.linalg.norm(t.raw_mm - info["end_mm"]) / 1000.0,
                          jnp.linalg.norm(bottom - goal_world))
         act_free = data.act[self._free]
-        raw = reward.terms(dist, act_free, ev["wrong_contact"], jerk, cfg.reward)
+        raw = reward.terms(dist, act_free, ev["wrong_contact"], jerk, cfg.reward,
+                           self._near_limit(data.qpos))
         shaping, weighted, worst = reward.combine(raw, diff.stage, self.weights, self.scale)
         steps_left = (self.n_steps - (info["step"] + 1)).astype(jnp.float32)
         # (a wrong touch-down that ends the tap, end_on_wrong_touch, is charged the terminal
@@ -386,6 +393,12 @@ class TouchEnv:
         return stepped, aux
 
     # ---------------------------------------------------------------- pieces
+    def _near_limit(self, qpos):
+        """Nearness of the posture's joints to their bounds (reward term ``joint_limit``)."""
+        adr, lo, hi = self._posture
+        near = measures.near_limit(qpos[adr], lo, hi, self._limit_margin, xp=jnp)
+        return jnp.where(jnp.isfinite(near), near, 1.0)
+
     def _range_excess(self, qpos):
         """The largest excess of a limited joint past its range (deg, 0 inside every range):
         MuJoCo's limits are soft and give way at a fast solver setting (docs/results.md item

@@ -44,6 +44,29 @@ def joint_ranges(model) -> tuple:
     return model.jnt_qposadr[j], model.jnt_range[j, 0], model.jnt_range[j, 1], names
 
 
+def posture_joints(model) -> tuple:
+    """The joints a posture chooses: the limited hinges that no joint coupling (``mjEQ_JOINT``)
+    drives and that are not the hand's -- in myoArm the shoulder's elevation plane, elevation
+    and rotation, the elbow, pronation, and the wrist's deviation and flexion. Same tuple as
+    :func:`joint_ranges`."""
+    import mujoco
+    from l2m_jax import scene
+    driven = {int(model.eq_obj1id[i]) for i in range(model.neq)
+              if int(model.eq_type[i]) == int(mujoco.mjtEq.mjEQ_JOINT)}
+    hand = set(scene.HAND_JOINTS) | {n + "_r" for n in scene.HAND_JOINTS}
+    adr, lo, hi, names = joint_ranges(model)
+    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in names]
+    keep = np.array([j not in driven and n not in hand for j, n in zip(ids, names)], bool)
+    return adr[keep], lo[keep], hi[keep], tuple(n for n, k in zip(names, keep) if k)
+
+
+def near_limit(q, lo, hi, margin, xp=np):
+    """How near each joint angle of ``q`` (..., joints) is to a bound of its range, in [0, 1]:
+    0 at least ``margin`` (rad) inside it, rising linearly to 1 on the bound, 1 past it."""
+    inside = xp.minimum(q - lo, hi - q)
+    return xp.clip((margin - inside) / margin, 0.0, 1.0)
+
+
 # A movement that takes a joint further than this past its range is flagged in the synthesis's
 # summary (``past_range``). MuJoCo's joint limits are soft: at its own converged solver the
 # shipped policies still take the wrist up to ~4 deg past (the limit's margin); at the solver

@@ -6,13 +6,17 @@ Shaping terms, each bounded in [-1, 0]:
 * ``activation`` -- mean squared activation of the policy-driven muscles
 * ``wrong_contact`` -- -1 while the finger touches the screen off the target (taps only)
 * ``jerk``       -- fingertip jerk from the trajectory (third difference), ``-min(|j| / jerk_scale, 1)``
+* ``joint_limit`` -- not in the paper, weight 0 by default: minus the mean nearness of the
+  posture's joints to a bound of their ranges (:func:`l2m_jax.measures.near_limit`, 0 at
+  ``limit_margin_deg`` inside, 1 on the bound), from stage 1. A policy that leans on the
+  limits is charged for it (docs/results.md item 10, session 24).
 
 The weighted sum enters per step as ``scale * sum_i w_i r_i`` with
 ``scale = shaping_budget / (T * sum_i w_i)``, so that an episode's shaping can never exceed
 ``shaping_budget`` (< 1000) in magnitude: the terminal reward (+1000 success, -1000 failure or
 timeout) dominates every return, as the paper requires. Terms enter by curriculum stage:
-stage 1 distance; stage 2 + wrong contact; stage 3 + activation + jerk. Tap styles differ only
-in the wrong-contact weight (fast 10, normal 20, accurate 30).
+stage 1 distance (and joint limit); stage 2 + wrong contact; stage 3 + activation + jerk. Tap
+styles differ only in the wrong-contact weight (fast 10, normal 20, accurate 30).
 
 ``shaping_budget=None`` drops the scaling and uses the weights as the paper states them.
 
@@ -25,15 +29,15 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-TERMS = ("distance", "activation", "wrong_contact", "jerk")
-STAGE_OF_TERM = {"distance": 1, "wrong_contact": 2, "activation": 3, "jerk": 3}
+TERMS = ("distance", "activation", "wrong_contact", "jerk", "joint_limit")
+STAGE_OF_TERM = {"distance": 1, "wrong_contact": 2, "activation": 3, "jerk": 3, "joint_limit": 1}
 STYLE_ERROR_WEIGHT = {"fast": 10.0, "normal": 20.0, "accurate": 30.0}
 
 
 def weights(cfg, operator: str) -> dict:
     """Weights of the shaping terms for an operator and the config's style."""
     w = {"distance": cfg.w_distance, "activation": cfg.w_activation, "jerk": cfg.w_jerk,
-         "wrong_contact": 0.0}
+         "wrong_contact": 0.0, "joint_limit": cfg.get("w_joint_limit", 0.0)}
     if operator == "tap":
         w["wrong_contact"] = (cfg.w_error if cfg.w_error is not None
                               else STYLE_ERROR_WEIGHT[cfg.style])
@@ -49,13 +53,17 @@ def shaping_scale(cfg, operator: str, n_steps: int) -> float:
     return cfg.shaping_budget / (n_steps * sum(weights(cfg, operator).values()))
 
 
-def terms(dist, activation, wrong_contact, jerk, cfg) -> dict:
-    """Raw shaping terms, each in [-1, 0]."""
+def terms(dist, activation, wrong_contact, jerk, cfg, near_limit=None) -> dict:
+    """Raw shaping terms, each in [-1, 0]. ``near_limit``: the posture's joints' nearness to
+    their bounds (..., joints) in [0, 1]; None counts as 0."""
+    limit = (jnp.zeros_like(dist) if near_limit is None
+             else -jnp.clip(jnp.mean(near_limit, axis=-1), 0.0, 1.0))
     return {
         "distance": -jnp.clip(dist / cfg.dist_scale, 0.0, 1.0),
         "activation": -jnp.clip(jnp.mean(jnp.square(activation), axis=-1), 0.0, 1.0),
         "wrong_contact": -wrong_contact.astype(jnp.float32),
         "jerk": -jnp.clip(jnp.linalg.norm(jerk, axis=-1) / cfg.jerk_scale, 0.0, 1.0),
+        "joint_limit": limit,
     }
 
 

@@ -83,6 +83,41 @@ def test_range_excess_is_the_cpu_replays_measure(tap_env, random_rollout):
     assert measures.range_excess(q[None], ranges) == (pytest.approx(12.5), "deviation_r")
 
 
+def test_joint_limit_term_is_the_postures_nearness_to_its_bounds(tap_env, random_rollout):
+    """``term/joint_limit`` is minus the mean nearness (:func:`l2m_jax.measures.near_limit`) of
+    the seven joints a posture chooses to their bounds; at weight 0 (the default) it costs
+    nothing, and a weight puts it in the shaping from stage 1 within the same budget."""
+    from l2m_jax import env as env_lib, measures
+    adr, lo, hi, names = measures.posture_joints(tap_env.mj_model)
+    assert names == ("elv_angle_r", "shoulder_elv_r", "shoulder_rot_r", "elbow_flexion_r",
+                     "pro_sup_r", "deviation_r", "flexion_r")
+    m = np.radians(5.0)
+    q = np.array([lo[0] + 2 * m, lo[1] + m / 2, hi[2], hi[3] + 0.3, lo[4] - 0.1,
+                  0.5 * (lo[5] + hi[5]), hi[6] - m / 4])
+    np.testing.assert_allclose(measures.near_limit(q, lo, hi, m), [0, 0.5, 1, 1, 1, 0, 0.75],
+                               atol=1e-9)
+    # the rest pose: the wrist's flexion on its bound, its deviation 3.8 deg from it
+    rest = measures.near_limit(np.asarray(tap_env._rest.qpos)[adr], lo, hi, m)
+    assert rest[names.index("flexion_r")] == pytest.approx(1.0, abs=1e-3)
+    assert 0.1 < rest[names.index("deviation_r")] < 0.4
+    for s in random_rollout:
+        for w in np.flatnonzero(np.asarray(s.done) == 0):
+            near = measures.near_limit(np.asarray(s.data.qpos[w])[adr], lo, hi, m)
+            assert float(s.metrics["term/joint_limit"][w]) == pytest.approx(-near.mean(), abs=1e-5)
+        assert np.all(np.asarray(s.metrics["reward/joint_limit"]) == 0.0)
+    cfg = env_lib.default_config().reward
+    cfg.w_joint_limit = 2.0
+    w = reward.weights(cfg, "tap")
+    scale = reward.shaping_scale(cfg, "tap", tap_env.n_steps)
+    assert scale * sum(w.values()) * tap_env.n_steps == pytest.approx(cfg.shaping_budget)
+    raw = reward.terms(jnp.float32(0.0), jnp.zeros(4), jnp.bool_(False), jnp.zeros(3), cfg,
+                       jnp.asarray([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    total, weighted, worst = reward.combine(raw, jnp.int32(1), w, scale)
+    assert float(weighted["joint_limit"]) == pytest.approx(-scale * 2.0 / 7, rel=1e-5)
+    assert float(total) == pytest.approx(-scale * 2.0 / 7, rel=1e-5)
+    assert float(worst) == pytest.approx(scale * 3.0, rel=1e-5)   # distance + joint limit
+
+
 def test_terminal_dominates_any_shaping_sum(tap_env):
     """The worst possible shaping of a whole episode (every term at -1 every step, plus the
     early-failure charge) stays below the terminal reward for every style and stage."""

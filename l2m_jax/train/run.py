@@ -193,7 +193,8 @@ def main(operator: str, argv=None) -> int:
 IDENTITY_KEYS = ("operator", "reward.", "scene.posture", "scene.hand", "ctrl_dt", "sim_dt",
                  "obs_time", "obs_control", "obs_goal_offset", "episode_seconds")
 # entries added to the config after runs were saved, and what a run without them trained with
-ABSENT_MEANS = {"obs_goal_offset": False, "reward.end_on_wrong_touch": False, "naconmax": None}
+ABSENT_MEANS = {"obs_goal_offset": False, "reward.end_on_wrong_touch": False, "naconmax": None,
+                "reward.w_joint_limit": 0.0, "reward.limit_margin_deg": 5.0}
 
 
 def _flat(d: dict, prefix: str = "") -> dict:
