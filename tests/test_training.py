@@ -14,7 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from l2m_jax import curriculum, policy as policy_lib
+from l2m_jax import curriculum, policy as policy_lib, reward
 from l2m_jax.train import checkpoint as ckpt, ppo
 from l2m_jax.train.run import apply_overrides
 
@@ -181,6 +181,18 @@ def test_ppo_raises_the_return_of_an_easy_task(easy, tmp_path):
     assert (tmp_path / "run" / "metrics.csv").exists()
     for r in rows:                     # joints past their ranges, logged with every line
         assert r["range_excess_deg"] >= 0.0 and 0.0 <= r["past_range"] <= 1.0
+    # every reward term, raw and weighted, with every line: weighted = scale x weight x raw for
+    # a term that counts from stage 1 (these levels' stages are 1 and 2)
+    for r in rows:
+        for k in reward.TERMS:
+            assert -1.0 - 1e-6 <= r[f"term/{k}"] <= 1e-6, k
+        assert r["term/distance"] < 0.0 and r["term/joint_limit"] < 0.0
+        assert r["reward/distance"] == pytest.approx(
+            env.scale * env.weights["distance"] * r["term/distance"], rel=1e-4)
+        assert r["reward/joint_limit"] == 0.0                 # weight 0 by default
+        assert r["reward/activation"] == 0.0                  # stage 3 only
+    header = (tmp_path / "run" / "metrics.csv").read_text().splitlines()[0].split(",")
+    assert {f"term/{k}" for k in reward.TERMS} <= set(header)
 
 
 def test_metrics_log_widens_for_new_columns(tmp_path):
@@ -371,6 +383,13 @@ def test_a_run_saved_before_an_entry_existed_resumes_without_it_only():
     assert run_lib.resume_changes(old, new) == []
     new["reward"]["end_on_wrong_touch"] = True
     with pytest.raises(ValueError, match="reward.end_on_wrong_touch: False -> True"):
+        run_lib.resume_changes(old, new)
+    # saved before the joint-limit cost: resumes at its default (weight 0), not with a weight
+    new = {"operator": "tap", "reward": {"style": "accurate", "w_joint_limit": 0.0,
+                                         "limit_margin_deg": 5.0}}
+    assert run_lib.resume_changes(old, new) == []
+    new["reward"]["w_joint_limit"] = 2.0
+    with pytest.raises(ValueError, match="reward.w_joint_limit: 0.0 -> 2.0"):
         run_lib.resume_changes(old, new)
 
 

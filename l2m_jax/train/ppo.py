@@ -36,7 +36,7 @@ from brax.training.agents.ppo import networks as ppo_networks
 from flax import linen, struct
 from ml_collections import config_dict
 
-from l2m_jax import curriculum, parallel
+from l2m_jax import curriculum, parallel, reward
 from l2m_jax.measures import PAST_RANGE_DEG
 from l2m_jax.train import checkpoint as ckpt
 
@@ -205,6 +205,9 @@ class Trainer:
     # --------------------------------------------------------------- rollouts
     EXTRA = ("truncation", "ep_done", "ep_success", "ep_errors", "ep_length", "ep_return",
              "ep_nonfinite", "ep_timeout", "ep_current", "contact_overflow", "range_excess_deg")
+    # the reward's terms per step, raw and weighted (l2m_jax.reward), averaged into the log
+    TERM_METRICS = (tuple(f"reward/{k}" for k in reward.TERMS) + ("reward/terminal",)
+                    + tuple(f"term/{k}" for k in reward.TERMS))
 
     def _unroll(self, env_state, env_ids, policy_params, key):
         """``unrolls_per_iter x unroll_length`` steps of every environment. The policy's
@@ -220,7 +223,8 @@ class Trainer:
                 observation=s.obs, action=actions, reward=ns.reward, discount=1 - ns.done,
                 next_observation=ns.obs,
                 extras={"policy_extras": extras,
-                        "state_extras": {x: ns.info[x] for x in self.EXTRA}})
+                        "state_extras": {x: ns.info[x] for x in self.EXTRA},
+                        "terms": {x: ns.metrics[x] for x in self.TERM_METRICS}})
 
         def unroll(s, k):
             return jax.lax.scan(step, s, jax.random.split(k, self.cfg.unroll_length))
@@ -285,6 +289,7 @@ class Trainer:
             # mean over steps of the largest excess (deg), and the share of steps past the flag
             "range_excess_deg": ex["range_excess_deg"].mean(),
             "past_range": (ex["range_excess_deg"] > PAST_RANGE_DEG).mean(),
+            **{k: v.mean() for k, v in data.extras["terms"].items()},
         }
         metrics = jax.tree_util.tree_map(jnp.mean, loss_metrics)
         ts = ts.replace(params=params, opt_state=opt_state, normalizer=normalizer, key=key,
@@ -511,4 +516,5 @@ class _Window:
             "past_range": s.get("past_range", 0.0) / n,
             "level": cur.level, "stage": int(row[0]), "tolerance_mm": float(row[1]),
             "window_success": cur.rate(),
+            **{k: s.get(k, 0.0) / n for k in Trainer.TERM_METRICS},
         }
