@@ -87,6 +87,15 @@ class Kinematics:
             eq.append(d.qpos[m.jnt_qposadr[j1]] - np.polyval(c[::-1], q2))
         return np.concatenate([tip_mm, 1000.0 * np.asarray(eq)])
 
+    def couple(self, q) -> np.ndarray:
+        """The joint angles ``q`` with each coupled joint set from its driver (q1 = poly(q2))."""
+        m, q = self.m, np.array(q, float)
+        col = {j: i for i, j in enumerate(self.joints)}
+        for i in self.eqs:
+            j1, j2 = m.eq_obj1id[i], m.eq_obj2id[i]
+            q[col[j1]] = np.polyval(m.eq_data[i][:5][::-1], q[col[j2]] if j2 >= 0 else 0.0)
+        return q
+
     def margin(self, q) -> tuple[float, str]:
         """Smallest distance (deg) of the chosen joints in posture ``q`` from their anatomical
         ranges (the model's, not shrunk by ``margin_deg``), and the joint that has it."""
