@@ -64,6 +64,9 @@ def default_config() -> config_dict.ConfigDict:
         dist_scale=0.25, jerk_scale=500.0,
         # not in the paper: a cost on the posture's joints near their range's bounds (reward.py)
         w_joint_limit=0.0, limit_margin_deg=5.0,
+        # not in the paper: an episode whose posture leans this much on its bounds (the joint-limit
+        # term's mean nearness, 0-1; the rest pose 0.17) ends as a failure; None: never
+        end_at_limit=None,
     ))
     c.curriculum = config_dict.ConfigDict(dict(
         levels=DEFAULT_LEVELS, start_level=0, threshold=0.92, min_episodes=4096,

@@ -159,6 +159,10 @@ class TouchEnv:
         if not margin > 0:
             raise ValueError(f"env.reward.limit_margin_deg must be > 0, not {margin}")
         self._limit_margin = float(np.radians(margin))
+        end = cfg.reward.get("end_at_limit", None)
+        if end is not None and not 0.0 < end <= 1.0:
+            raise ValueError(f"env.reward.end_at_limit must be in (0, 1] or None, not {end}")
+        self._end_at_limit = end
         self.rest_u = rest.rest_u(self.scene_config, cfg.rest_control)
         self._rest = self._rest_data()
         start_prob = cfg.start.prob if cfg.get("start") else 0.0
@@ -341,6 +345,8 @@ class TouchEnv:
         tol = diff.tolerance_mm if cfg.target.tolerance_mm is None else cfg.target.tolerance_mm
         t = self._touch(tip, info, tol)
         ev = self._events(t, info, tip, tol, diff.stage)
+        near = self._near_limit(data.qpos)
+        ev = self._end_leaning(ev, near)
 
         # reward terms
         goal_world = self._goal_world(info, ev["phase"])
@@ -349,14 +355,13 @@ class TouchEnv:
                          jnp.linalg.norm(t.raw_mm - info["end_mm"]) / 1000.0,
                          jnp.linalg.norm(bottom - goal_world))
         act_free = data.act[self._free]
-        raw = reward.terms(dist, act_free, ev["wrong_contact"], jerk, cfg.reward,
-                           self._near_limit(data.qpos))
+        raw = reward.terms(dist, act_free, ev["wrong_contact"], jerk, cfg.reward, near)
         shaping, weighted, worst = reward.combine(raw, diff.stage, self.weights, self.scale)
         steps_left = (self.n_steps - (info["step"] + 1)).astype(jnp.float32)
         # (a wrong touch-down that ends the tap, end_on_wrong_touch, is charged the terminal
         # -1000 only: charging the skipped steps too would make touching down riskier than
         # timing out)
-        early_fail = ev["oob"] | ev["swipe_broken"] | ~finite
+        early_fail = ev["oob"] | ev["swipe_broken"] | ev["limit_end"] | ~finite
         terminal = cfg.reward.terminal * (ev["success"].astype(jnp.float32)
                                           - (ev["failure"] | ~finite).astype(jnp.float32))
         r = shaping + terminal - jnp.where(early_fail, worst * steps_left, 0.0)
@@ -398,6 +403,14 @@ class TouchEnv:
         adr, lo, hi = self._posture
         near = measures.near_limit(qpos[adr], lo, hi, self._limit_margin, xp=jnp)
         return jnp.where(jnp.isfinite(near), near, 1.0)
+
+    def _end_leaning(self, ev, near):
+        """With ``reward.end_at_limit``: a step whose posture leans that much on its bounds (mean
+        nearness) ends the episode as a failure, charged as leaving the screen's bounds is."""
+        if self._end_at_limit is None:
+            return {**ev, "limit_end": jnp.bool_(False)}
+        leaned = (jnp.mean(near) >= self._end_at_limit) & ~ev["success"]
+        return {**ev, "failure": ev["failure"] | leaned, "limit_end": leaned}
 
     def _range_excess(self, qpos):
         """The largest excess of a limited joint past its range (deg, 0 inside every range):
@@ -540,8 +553,8 @@ def _naconmax(cfg, worlds, per_world) -> int | None:
 
 
 _EPISODE_STAT_KEYS = ("ep_done", "ep_success", "ep_length", "ep_errors", "ep_return",
-                      "ep_return_acc", "ep_nonfinite", "ep_timeout", "ep_current",
-                      "contact_overflow", "range_excess_deg")
+                      "ep_return_acc", "ep_nonfinite", "ep_timeout", "ep_limit_end",
+                      "ep_current", "contact_overflow", "range_excess_deg")
 
 
 def _zero_episode_stats() -> dict:
@@ -549,7 +562,7 @@ def _zero_episode_stats() -> dict:
             "ep_length": jnp.float32(0.0), "ep_errors": jnp.float32(0.0),
             "ep_return": jnp.float32(0.0), "ep_return_acc": jnp.float32(0.0),
             "ep_nonfinite": jnp.float32(0.0), "ep_timeout": jnp.float32(0.0),
-            "ep_current": jnp.float32(0.0),
+            "ep_limit_end": jnp.float32(0.0), "ep_current": jnp.float32(0.0),
             # MuJoCo Warp's shared contact buffer overflowed this step (never under jax)
             "contact_overflow": jnp.float32(0.0),
             # this step's largest excess of a joint past its range (deg; a per-step measure,
@@ -569,6 +582,7 @@ def _episode_stats(info, done, ev, r, finite) -> dict:
             "ep_return_acc": jnp.where(done, 0.0, acc),
             "ep_nonfinite": (~finite).astype(jnp.float32),
             "ep_timeout": jnp.where(done, ev["timeout"].astype(jnp.float32), 0.0),
+            "ep_limit_end": ev["limit_end"].astype(jnp.float32),
             # the episode was drawn at the current curriculum level (the switch rule counts these)
             "ep_current": (done & (info["task_level"] == info["level"])).astype(jnp.float32)}
 

@@ -118,6 +118,29 @@ def test_joint_limit_term_is_the_postures_nearness_to_its_bounds(tap_env, random
     assert float(worst) == pytest.approx(scale * 3.0, rel=1e-5)   # distance + joint limit
 
 
+def test_leaning_on_the_bounds_ends_an_episode_only_when_asked(tap_env, random_rollout):
+    """``end_at_limit`` (training variant): a step whose posture's mean nearness to its bounds
+    reaches the threshold fails the episode, unless it succeeds; off (the default) nothing
+    ends for it, and every episode's ``ep_limit_end`` stays 0."""
+    import types
+    from l2m_jax import env as env_lib
+    for s in random_rollout:
+        assert np.all(np.asarray(s.info["ep_limit_end"]) == 0.0)
+    ev = {"success": jnp.bool_(False), "failure": jnp.bool_(False)}
+    rest_like = jnp.asarray([0.0, 0.0, 0.0, 0.0, 0.0, 0.2, 1.0])       # mean 0.17
+    trap_like = jnp.asarray([0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0])       # mean 0.43
+    for end, near, success, fails in ((None, trap_like, False, False), (0.35, rest_like, False, False),
+                                      (0.35, trap_like, False, True), (0.35, trap_like, True, False)):
+        env_like = types.SimpleNamespace(_end_at_limit=end)
+        out = env_lib.TouchEnv._end_leaning(env_like, {**ev, "success": jnp.bool_(success)}, near)
+        assert bool(out["failure"]) == fails and bool(out["limit_end"]) == fails, (end, success)
+    cfg = env_lib.default_config()
+    for bad in (0.0, 1.5, -0.2):
+        cfg.reward.end_at_limit = bad
+        with pytest.raises(ValueError, match="end_at_limit must be in"):
+            env_lib.TouchEnv(cfg)
+
+
 def test_terminal_dominates_any_shaping_sum(tap_env):
     """The worst possible shaping of a whole episode (every term at -1 every step, plus the
     early-failure charge) stays below the terminal reward for every style and stage."""

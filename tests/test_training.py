@@ -386,10 +386,13 @@ def test_a_run_saved_before_an_entry_existed_resumes_without_it_only():
         run_lib.resume_changes(old, new)
     # saved before the joint-limit cost: resumes at its default (weight 0), not with a weight
     new = {"operator": "tap", "reward": {"style": "accurate", "w_joint_limit": 0.0,
-                                         "limit_margin_deg": 5.0}}
+                                         "limit_margin_deg": 5.0, "end_at_limit": None}}
     assert run_lib.resume_changes(old, new) == []
     new["reward"]["w_joint_limit"] = 2.0
     with pytest.raises(ValueError, match="reward.w_joint_limit: 0.0 -> 2.0"):
+        run_lib.resume_changes(old, new)
+    new["reward"].update(w_joint_limit=0.0, end_at_limit=0.35)
+    with pytest.raises(ValueError, match="reward.end_at_limit: None -> 0.35"):
         run_lib.resume_changes(old, new)
 
 

@@ -204,7 +204,8 @@ class Trainer:
 
     # --------------------------------------------------------------- rollouts
     EXTRA = ("truncation", "ep_done", "ep_success", "ep_errors", "ep_length", "ep_return",
-             "ep_nonfinite", "ep_timeout", "ep_current", "contact_overflow", "range_excess_deg")
+             "ep_nonfinite", "ep_timeout", "ep_limit_end", "ep_current", "contact_overflow",
+             "range_excess_deg")
     # the reward's terms per step, raw and weighted (l2m_jax.reward), averaged into the log
     TERM_METRICS = (tuple(f"reward/{k}" for k in reward.TERMS) + ("reward/terminal",)
                     + tuple(f"term/{k}" for k in reward.TERMS))
@@ -279,6 +280,8 @@ class Trainer:
             "errors": ex["ep_errors"].sum(), "length_success": (ex["ep_length"] * succ).sum(),
             "return": ex["ep_return"].sum(), "nonfinite": ex["ep_nonfinite"].sum(),
             "timeouts": ex["ep_timeout"].sum(),
+            # episodes ended for leaning on the joints' bounds (env.reward.end_at_limit)
+            "limit_ends": ex["ep_limit_end"].sum(),
             # steps where MuJoCo Warp's shared contact buffer overflowed (never under jax)
             "contact_overflow": ex["contact_overflow"].max(),
             # episodes drawn at the current level: what the curriculum's switch rule reads
@@ -302,7 +305,7 @@ class Trainer:
                                             length=self.cfg.iterations_per_call)
         sums = {k: v.sum() for k, v in out.items() if k in
                 ("episodes", "successes", "errors", "length_success", "return", "nonfinite",
-                 "timeouts", "level_episodes", "level_successes", "contact_overflow")}
+                 "timeouts", "limit_ends", "level_episodes", "level_successes", "contact_overflow")}
         means = {k: v.mean() for k, v in out.items() if k not in sums}
         return ts, env_state, {**sums, **means}
 
@@ -509,6 +512,7 @@ class _Window:
             "errors_per_success": s.get("errors", 0.0) / succ if succ else float("nan"),
             "movement_time_s": s.get("length_success", 0.0) * dt / succ if succ else float("nan"),
             "timeout_rate": s.get("timeouts", 0.0) / eps if eps else float("nan"),
+            "limit_end_rate": s.get("limit_ends", 0.0) / eps if eps else float("nan"),
             "nonfinite": int(s.get("nonfinite", 0.0)),
             "mean_return": s.get("return", 0.0) / eps if eps else float("nan"),
             "reward_per_step": s.get("reward_per_step", 0.0) / n,

@@ -113,7 +113,9 @@ def _progress(row: dict) -> None:
           f"(window {row['window_success']:.3f})  err/succ {row['errors_per_success']:.2f}  "
           f"MT {row['movement_time_s']:.3f}s  level {row['level']} stage {row['stage']}  "
           f"return {row['mean_return']:.1f}  nonfinite {row['nonfinite']}  "
-          f"past range {row['past_range']:.3f} ({row['range_excess_deg']:.1f} deg)",
+          f"past range {row['past_range']:.3f} ({row['range_excess_deg']:.1f} deg)"
+          + (f"  limit ends {row['limit_end_rate']:.3f}"      # env.reward.end_at_limit
+             if row.get("limit_end_rate", 0.0) > 0.0 else ""),
           flush=True)
 
 
@@ -194,7 +196,8 @@ IDENTITY_KEYS = ("operator", "reward.", "scene.posture", "scene.hand", "ctrl_dt"
                  "obs_time", "obs_control", "obs_goal_offset", "episode_seconds")
 # entries added to the config after runs were saved, and what a run without them trained with
 ABSENT_MEANS = {"obs_goal_offset": False, "reward.end_on_wrong_touch": False, "naconmax": None,
-                "reward.w_joint_limit": 0.0, "reward.limit_margin_deg": 5.0}
+                "reward.w_joint_limit": 0.0, "reward.limit_margin_deg": 5.0,
+                "reward.end_at_limit": None}
 
 
 def _flat(d: dict, prefix: str = "") -> dict:
