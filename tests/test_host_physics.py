@@ -144,3 +144,32 @@ def test_ppo_raises_the_return_of_an_easy_task_on_host_physics(tmp_path):
     k = max(len(ret) // 5, 1)
     assert out["iterations"] >= 200
     assert ret[-k:].mean() > ret[:k].mean() + 40, (ret[:k].mean(), ret[-k:].mean())
+
+
+def test_an_episode_leaning_on_the_bounds_ends_as_a_failure_with_the_early_charge():
+    """``env.reward.end_at_limit`` in the environment's step (host physics, for a quick compile):
+    below the rest pose's nearness (0.17) the first step ends the episode as a failure, charged
+    the terminal and more (the skipped steps), and is counted in ``ep_limit_end``; at a
+    threshold no posture of a few steps reaches, nothing ends."""
+    from l2m_jax import env as env_lib
+    rewards = {}
+    for end in (None, 0.1, 0.9):
+        cfg = env_lib.default_config()
+        cfg.scene.hand = "locked"
+        cfg.impl = "cpu"
+        cfg.reward.end_at_limit = end
+        env = env_lib.TouchEnv(cfg)
+        state = jax.jit(env.reset)(jax.random.PRNGKey(3))
+        step = jax.jit(env.step)
+        action = jnp.zeros((env.action_size,))
+        state = step(state, action)
+        rewards[end] = float(state.reward)
+        if end == 0.1:
+            assert float(state.done) == 1.0 and float(state.info["ep_limit_end"]) == 1.0
+            assert float(state.info["ep_success"]) == 0.0
+        else:
+            for _ in range(4):
+                assert float(state.done) == 0.0 and float(state.info["ep_limit_end"]) == 0.0
+                state = step(state, action)
+    assert rewards[0.9] == pytest.approx(rewards[None])
+    assert rewards[0.1] < rewards[None] - 1000.0, rewards
