@@ -1,6 +1,6 @@
 """How much does a tap policy lean on its joints' bounds, and where (docs/results.md item 10,
 session 26)? Per control step of each episode, the mean over the posture's seven joints of their
-nearness to a bound (the ``joint_limit`` reward term's, 5 deg margin: 0 inside, 1 on the bound),
+nearness to a bound (the ``joint_limit`` reward term's, at the run's margin: 0 inside, 1 on the bound),
 for 10 mm taps from rest (motor noise on, deterministic actions) to a 5 x 9 grid over the screen,
 at the policy's own solver. Prints each episode and, for the thresholds 0.30-0.45, how many
 episodes ``env.reward.end_at_limit`` would have ended (and how many of them at the bottom, y <
@@ -13,18 +13,19 @@ import sys
 import numpy as np
 
 from l2m_jax import measures, policy
-from l2m_jax.runner import Runner, Task
+from l2m_jax.runner import Runner, Task, env_config_of
 
 THRESHOLDS = (0.30, 0.35, 0.40, 0.45)
 pol = policy.load(sys.argv[1])
 r = Runner({"tap": pol})
 adr, lo, hi, names = measures.posture_joints(r.model)
+margin = np.radians(env_config_of(pol.env_config).reward.limit_margin_deg)
 rng = np.random.default_rng(0)
 rows = []
 for y in np.linspace(68.0, -68.0, 9):
     for x in np.linspace(-27.3, 27.3, 5):
         traj, _, out = r.run(Task("tap", (float(x), float(y)), 10.0), rng=rng)
-        per_joint = measures.near_limit(traj.qpos[:, adr], lo, hi, np.radians(5.0))
+        per_joint = measures.near_limit(traj.qpos[:, adr], lo, hi, margin)
         near = per_joint.mean(axis=1)
         k = int(np.argmax(near))
         rows.append(dict(
