@@ -209,6 +209,25 @@ def test_metrics_log_widens_for_new_columns(tmp_path):
     assert lines == ["env_steps,success_rate,past_range", "1,0.5,", "2,0.6,0.25", "3,0.7,"]
 
 
+def test_metrics_log_of_a_resumed_run_drops_the_rows_after_its_checkpoint(tmp_path, capsys):
+    """A leg stopped between checkpoints (or another machine's branch of the run) logged rows
+    past the checkpoint the run resumes from; the resume trains those steps again, so the rows
+    go, with a note, and each step count appears once, in order."""
+    log = ckpt.MetricsLog(tmp_path)
+    for steps, rate in [(10, 0.1), (20, 0.2), (30, 0.3), (40, 0.4)]:
+        log.write({"env_steps": steps, "success_rate": rate})
+    log.close()
+    log = ckpt.MetricsLog(tmp_path, resume_from=20)
+    assert log.dropped == 2 and "removed 2 row(s)" in capsys.readouterr().out
+    log.write({"env_steps": 30, "success_rate": 0.35})
+    log.close()
+    lines = (tmp_path / "metrics.csv").read_text().splitlines()
+    assert lines == ["env_steps,success_rate", "10,0.1", "20,0.2", "30,0.35"]
+    log = ckpt.MetricsLog(tmp_path, resume_from=30)          # nothing past it: nothing goes
+    assert log.dropped == 0 and capsys.readouterr().out == ""
+    assert ckpt.MetricsLog(tmp_path).dropped == 0            # a fresh leg's reader keeps all
+
+
 def test_one_compiled_iteration_fresh_resumed_and_fine_tuned(tmp_path):
     """A fresh state, a restored one (committed arrays, a Python float in the normaliser) and an
     ``--init`` one all run the iteration's single compiled program: on the GPU each extra
@@ -284,6 +303,9 @@ def test_kill_and_resume_continues_the_run(tmp_path):
     assert np.abs(np.asarray(after) - np.asarray(before)).max() < \
         np.abs(np.asarray(after) - np.asarray(fresh)).max()
     assert (run / "policy.npz").exists()
+    # the killed leg's rows past its checkpoint went: each step count once, in order
+    logged = [float(r.split(",")[0]) for r in (run / "metrics.csv").read_text().splitlines()[1:]]
+    assert logged == sorted(set(logged)) and logged[-1] == meta2["env_steps"]
     # the run's config keeps every leg's command; a leg that would train another policy under
     # the same run (here: another tap style) is refused before anything is built
     legs = json.loads((run / "config.json").read_text())["legs"]

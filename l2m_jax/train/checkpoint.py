@@ -46,15 +46,23 @@ def restore(mngr: ocp.CheckpointManager, like):
 
 
 class MetricsLog:
-    """Appends one row per log line to ``metrics.csv`` (and TensorBoard, if available)."""
+    """Appends one row per log line to ``metrics.csv`` (and TensorBoard, if available).
 
-    def __init__(self, run_dir: Path):
+    ``resume_from``: the env steps of the checkpoint a resumed run continues from. Rows logged
+    after it (a leg stopped between checkpoints, or another machine's branch of the run that the
+    state carried here does not contain) are removed, with a note, because the resumed run
+    trains those steps again: each env step count then appears once, in the order trained."""
+
+    def __init__(self, run_dir: Path, resume_from: int | None = None):
         self.path = Path(run_dir) / "metrics.csv"
         self._fields = None
+        self.dropped = 0
         if self.path.exists():
             with open(self.path) as f:
                 header = f.readline().strip()
             self._fields = header.split(",") if header else None
+        if self._fields and resume_from is not None:
+            self.dropped = self._truncate_after(int(resume_from))
         try:
             from tensorboardX import SummaryWriter
             self._tb = SummaryWriter(str(Path(run_dir) / "tensorboard"))
@@ -76,6 +84,20 @@ class MetricsLog:
             for k, v in row.items():
                 if isinstance(v, (int, float)) and math.isfinite(v):
                     self._tb.add_scalar(f"train/{k}", v, step)
+
+    def _truncate_after(self, steps: int) -> int:
+        with open(self.path, newline="") as f:
+            rows = list(csv.reader(f))[1:]
+        col = self._fields.index("env_steps")
+        keep = [r for r in rows if r and float(r[col]) <= steps]
+        if len(keep) < len(rows):
+            with open(self.path, "w", newline="") as f:
+                w = csv.writer(f)
+                w.writerow(self._fields)
+                w.writerows(keep)
+            print(f"note: {self.path}: removed {len(rows) - len(keep)} row(s) logged after the "
+                  f"checkpoint at {steps:,} env steps, which this leg trains again", flush=True)
+        return len(rows) - len(keep)
 
     def _widen(self, new: list[str]) -> None:
         """New columns (a resumed run whose code logs more than the legs before it): rewrite

@@ -427,7 +427,7 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
     env_state = trainer.reset_envs(key_env, cur.level)
     cur.restart()
     steps_per_env = cfg.iterations_per_call * trainer.steps_per_iter // cfg.num_envs
-    log = ckpt.MetricsLog(run_dir)
+    log = ckpt.MetricsLog(run_dir, resume_from=steps_before if resume else None)
     t0 = time.time()
     last_log = last_ckpt = t0
     iterations0 = iterations
