@@ -85,16 +85,22 @@ class MetricsLog:
                 if isinstance(v, (int, float)) and math.isfinite(v):
                     self._tb.add_scalar(f"train/{k}", v, step)
 
-    def _truncate_after(self, steps: int) -> int:
+    def _rows(self) -> list[list[str]]:
         with open(self.path, newline="") as f:
-            rows = list(csv.reader(f))[1:]
+            return list(csv.reader(f))[1:]
+
+    def _rewrite(self, rows) -> None:
+        with open(self.path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(self._fields)
+            w.writerows(rows)
+
+    def _truncate_after(self, steps: int) -> int:
+        rows = self._rows()
         col = self._fields.index("env_steps")
         keep = [r for r in rows if r and float(r[col]) <= steps]
         if len(keep) < len(rows):
-            with open(self.path, "w", newline="") as f:
-                w = csv.writer(f)
-                w.writerow(self._fields)
-                w.writerows(keep)
+            self._rewrite(keep)
             print(f"note: {self.path}: removed {len(rows) - len(keep)} row(s) logged after the "
                   f"checkpoint at {steps:,} env steps, which this leg trains again", flush=True)
         return len(rows) - len(keep)
@@ -102,13 +108,9 @@ class MetricsLog:
     def _widen(self, new: list[str]) -> None:
         """New columns (a resumed run whose code logs more than the legs before it): rewrite
         the file with them, empty in the earlier rows, rather than drop them."""
-        with open(self.path, newline="") as f:
-            rows = list(csv.reader(f))[1:]
+        rows = self._rows()
         self._fields += new
-        with open(self.path, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(self._fields)
-            w.writerows(r + [""] * (len(self._fields) - len(r)) for r in rows)
+        self._rewrite(r + [""] * (len(self._fields) - len(r)) for r in rows)
 
     def close(self) -> None:
         if self._tb is not None:
