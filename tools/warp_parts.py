@@ -12,10 +12,15 @@ The wheel is 149 MB; one carry holds 64 MiB with the tracked tree (docs/gpu.md).
    (``.git/info/exclude``), with the slim wheel's sha256 in the last folder;
 3. checks that every part fits beside the tracked tree and prints the calls that carry them.
 
-On the device, the parts are carried in consecutive calls (less than the idle release apart,
-30 s, so that the machine and the parts already carried stay), the last one reassembling:
+On the device, the parts are carried in consecutive calls less than the idle release (30 s)
+apart, so that the machine stays. A carried ignored folder is gone from the next call's tree
+(the device rebuilds the tree each call: first seen in session 28), so each call copies its part
+out of the tree, to /tmp/wp, and the last one reassembles the wheel there:
 
-    cat .w1/part00 ... .wN/part0{N-1} > WHEEL && sha256sum -c .wN/sha256 && pip install ...
+    mkdir -p /tmp/wp && cp .wK/* /tmp/wp/                                  # carrying .wK
+    cp .wN/* /tmp/wp/ && cd /tmp/wp && cat part* > WHEEL && sha256sum -c sha256 && pip install ...
+
+This ran on an H200 in session 28 (five calls of 0.1-0.2 s each, then the install, docs/gpu.md).
 """
 
 from __future__ import annotations
@@ -78,13 +83,14 @@ def main() -> None:
     digest = hashlib.sha256(data).hexdigest()
     (REPO / f".w{args.parts}" / "sha256").write_text(f"{digest}  {args.wheel.name}\n")
     shutil.rmtree(slim_dir)
-    parts = " ".join(f".w{i + 1}/part{i:02d}" for i in range(args.parts))
+    parts = " ".join(f"part{i:02d}" for i in range(args.parts))
     print(f"{args.parts} parts of {size / 1e6:.1f} MB (tree {tree / 1e6:.1f} MB: "
           f"{(tree + size) / 1e6:.1f} of {CARRY_LIMIT / 1e6:.1f} MB a call)")
-    print(f"calls, less than 30 s apart: `true` carrying .w1 ... .w{args.parts - 1}, then, "
-          f"carrying .w{args.parts}:")
-    print(f"  cat {parts} > {args.wheel.name} && sha256sum -c .w{args.parts}/sha256 && "
-          f"python3 -m pip install -q --no-index --no-deps --target /tmp/site {args.wheel.name}")
+    print(f"calls, less than 30 s apart: carrying .wK (K = 1 ... {args.parts - 1}), "
+          f"`mkdir -p /tmp/wp && cp .wK/* /tmp/wp/`; then, carrying .w{args.parts}:")
+    print(f"  cp .w{args.parts}/* /tmp/wp/ && cd /tmp/wp && cat {parts} > {args.wheel.name} && "
+          f"sha256sum -c sha256 && python3 -m pip install -q --no-index --no-deps "
+          f"--target /tmp/site {args.wheel.name}; cd -")
 
 
 if __name__ == "__main__":
