@@ -3,7 +3,8 @@
 #   tools/gpu_train.sh NAME MINUTES [train_tap args...]
 # If runs/NAME.tar.gz was carried along (or checkpoints/training/NAME.tar.gz is committed), the
 # run continues from it (--resume); at the end the
-# run directory is packed into $OUT/NAME.tar.gz (latest checkpoint, metrics.csv, policy.npz).
+# run directory is packed into $OUT/NAME.tar.gz (tools/pack_run.sh: latest checkpoint, metrics.csv,
+# policy.npz).
 set -u
 name=$1; minutes=$2; shift 2
 . tools/device_setup.sh || exit 1
@@ -23,10 +24,5 @@ case "$name" in swipe*) module=experiments.train_swipe ;; esac
 python3 -m $module --run-dir /tmp/runs/$name --max-minutes "$minutes" $resume "$@" 2>&1 \
   | grep --line-buffered -v "^Failed to import" | tee "$OUT/$name.log"
 rc=${PIPESTATUS[0]}
-# pack the latest checkpoint only (orbax keeps two; resuming needs the latest)
-old=()
-for step in $(ls "/tmp/runs/$name/checkpoints" 2>/dev/null | grep -E '^[0-9]+$' | sort -n | head -n -1); do
-  old+=(--exclude "$name/checkpoints/$step")
-done
-tar -czf "$OUT/$name.tar.gz" --exclude tensorboard "${old[@]}" -C /tmp/runs "$name"
+bash tools/pack_run.sh "/tmp/runs/$name" "$OUT/$name.tar.gz" || rc=1
 exit $rc
