@@ -30,6 +30,7 @@ import hashlib
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 from slim_wheels import write_slim
@@ -58,11 +59,10 @@ def main() -> None:
     args = ap.parse_args()
     if not args.wheel.name.startswith("warp_lang-"):
         raise SystemExit(f"{args.wheel}: not a warp_lang wheel")
-    slim_dir = REPO / ".warp_slim"
-    slim_dir.mkdir(exist_ok=True)
-    slim = slim_dir / args.wheel.name
-    dropped = write_slim(args.wheel, slim, keep)
-    data = slim.read_bytes()
+    with tempfile.TemporaryDirectory() as tmp:
+        slim = Path(tmp) / args.wheel.name
+        dropped = write_slim(args.wheel, slim, keep)
+        data = slim.read_bytes()
     print(f"{args.wheel.name}: {args.wheel.stat().st_size / 1e6:.1f} MB -> {len(data) / 1e6:.1f} MB "
           f"without {len(dropped)} files (warp-clang.so, examples, tests)")
     tree = tracked_bytes()
@@ -82,7 +82,6 @@ def main() -> None:
     exclude.write_text("\n".join(lines) + "\n")
     digest = hashlib.sha256(data).hexdigest()
     (REPO / f".w{args.parts}" / "sha256").write_text(f"{digest}  {args.wheel.name}\n")
-    shutil.rmtree(slim_dir)
     parts = " ".join(f"part{i:02d}" for i in range(args.parts))
     print(f"{args.parts} parts of {size / 1e6:.1f} MB (tree {tree / 1e6:.1f} MB: "
           f"{(tree + size) / 1e6:.1f} of {CARRY_LIMIT / 1e6:.1f} MB a call)")
