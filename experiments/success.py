@@ -1,7 +1,9 @@
 """Success of the shipped operators on the issue's bar: taps on 10 mm buttons anywhere on the
 screen and swipes of 20-100 mm in the four directions, from rest and chained (each movement
 from where the previous one ended), within the episode limit, with motor noise; rates with
-Wilson 95 % intervals; taps also per horizontal band of the screen (`by_row_mm`, top first).
+Wilson 95 % intervals; taps also per horizontal band of the screen (`by_row_mm`, top first),
+and how often the first touch-down is on the button (`first_touch_on_target`: aim, not only
+persistence).
 
     python -m experiments.success [--styles accurate normal fast] [--runs 200] [--width 10]
         [--posture flat|handheld] [--no-swipe]
@@ -48,7 +50,8 @@ def main(argv=None) -> int:
             taps[style][start] = d
             rows = ", ".join(f"{k}: {v['successes']}/{v['n']}" for k, v in d["by_row_mm"].items())
             lines.append(_line(f"tap {style} {args.width:g} mm from {start}", d)
-                         + f" [rows, y mm: {rows}]")
+                         + f", first touch-down on the button {d['first_touch_on_target']}"
+                         f"/{d['n']} [rows, y mm: {rows}]")
             print(lines[-1], flush=True)
     swipe, swipe_missing = {}, None
     if not args.no_swipe:

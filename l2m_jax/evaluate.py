@@ -51,7 +51,12 @@ def tap_success(runner: Runner, width_mm: float = 10.0, n: int = 200, seed: int 
     """Success rate of ``n`` taps on ``width_mm`` buttons anywhere on the screen, within the
     episode limit, with motor noise. ``chained``: each tap starts where the previous ended
     (after a failure, from rest). ``runs`` records each tap: target, where it started
-    (``from_mm``, None from rest), outcome."""
+    (``from_mm``, None from rest), outcome.
+
+    Aim: ``first_touch_on_target`` counts the runs whose first touch-down is on the button (a
+    success with no wrong touch-down before it); ``wrong_downs_before_success`` is the mean
+    number of wrong touch-downs over the successful runs. ``errors_per_success`` is the
+    training log's ratio: every run's wrong touch-downs (the failures' too) per success."""
     rng = np.random.default_rng(seed)
     targets = random_targets(rng, n, width_mm, runner.scene_config.phone)
     state, rows = None, []
@@ -65,7 +70,10 @@ def tap_success(runner: Runner, width_mm: float = 10.0, n: int = 200, seed: int 
                      "time_s": _time_s(o, runner.config.ctrl_dt)})
     d = _tally(rows)
     times = [x["time_s"] for x in rows if x["success"]]
+    before = [x["errors"] for x in rows if x["success"]]
     return {**d, "width_mm": width_mm, "chained": chained,
+            "first_touch_on_target": sum(x["success"] and x["errors"] == 0 for x in rows),
+            "wrong_downs_before_success": float(np.mean(before)) if before else None,
             "errors_per_success": float(sum(x["errors"] for x in rows) / max(d["successes"], 1)),
             "movement_time_s_median": float(np.median(times)) if times else None,
             "by_row_mm": by_row(rows, runner.scene_config.phone, width_mm),

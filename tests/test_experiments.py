@@ -70,6 +70,14 @@ def test_success_reports_taps_and_swipes_with_intervals(ckpts, tmp_path):
         assert d["n"] == 4 and d["successes"] == round(d["success_rate"] * 4)
         assert d["ci95"][0] <= d["success_rate"] <= d["ci95"][1]
         assert sum(d["reasons"].values()) == 4
+    for d in doc["taps"]["normal"].values():         # aim: first touch-down on the button
+        ok = [r for r in d["runs"] if r["success"]]
+        assert d["first_touch_on_target"] == sum(r["errors"] == 0 for r in ok)
+        assert d["first_touch_on_target"] <= d["successes"]
+        assert (d["wrong_downs_before_success"] is None) == (not ok)
+        if ok:
+            assert d["wrong_downs_before_success"] == pytest.approx(
+                sum(r["errors"] for r in ok) / len(ok))
     rest = doc["swipes"]["rest"]
     assert [r["direction"] for r in rest["runs"]] == ["up", "down", "left", "right"]
     assert all(v["n"] == 1 for v in rest["by_direction"].values())
