@@ -73,7 +73,8 @@ def main(argv=None) -> int:
         ax.plot(xs, f["a_s"] + f["b_s_per_bit"] * xs, "-", lw=1, color=dots.get_color())
     ax.set_xlabel("ID = log2(D/W + 1) (bits)")
     ax.set_ylabel("movement time (s)")
-    ax.legend(fontsize=7)
+    if fits:
+        ax.legend(fontsize=7)
     fig.tight_layout()
     args.out.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out / "fitts.png", dpi=120)
@@ -81,9 +82,21 @@ def main(argv=None) -> int:
                                        "runs": args.runs, "start_mm": START_MM,
                                        "distances_mm": args.distances, "sizes_mm": args.sizes,
                                        **C.provenance(runners)})
-    for style, f in fits.items():
-        print(f"{style}: a {f['a_s']:.3f} s, b {f['b_s_per_bit']:.3f} s/bit, R2 {f['r2']:.3f}, "
-              f"TP {f['throughput_bits_per_s']:.2f} bits/s")
+    for style in runners:
+        f = fits.get(style)
+        if f is None:
+            print(f"{style}: no fit (fewer than two widths with a finished movement)")
+        else:
+            print(f"{style}: a {f['a_s']:.3f} s, b {f['b_s_per_bit']:.3f} s/bit, R2 {f['r2']:.3f}, "
+                  f"TP {f['throughput_bits_per_s']:.2f} bits/s")
+            mt = ", ".join(f"{c['width_mm']:g} mm {c['mt_mean_s']:.3f}" for c in f["conditions"]
+                           if len(args.distances) == 1)
+            if mt:
+                print(f"  mean MT by width (s): {mt}")
+        err = ", ".join(f"{r['width_mm']:g} mm " + ("--" if r["error_rate"] is None
+                                                     else f"{100 * r['error_rate']:.1f}")
+                        for r in per[style])
+        print(f"  first touch-down off the button by width (%): {err}")
     print(f"wrote {path} and fitts.png")
     return 0
 

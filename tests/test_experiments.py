@@ -27,7 +27,7 @@ def ckpts(tmp_path_factory):
     ("screen_map", ["--grid", "2", "2", "--runs", "1"], "screen_map.png"),
     ("success", [], None),
 ])
-def test_experiment_runs(name, extra, figure, ckpts, tmp_path):
+def test_experiment_runs(name, extra, figure, ckpts, tmp_path, capsys):
     import importlib
     mod = importlib.import_module(f"experiments.{name}")
     styles = ["fast"] if name == "ffitts_1d" else ["normal", "accurate"]
@@ -40,6 +40,9 @@ def test_experiment_runs(name, extra, figure, ckpts, tmp_path):
         assert "accurate" in doc["missing_styles"]          # no tap_accurate checkpoint here
     if figure:
         assert (tmp_path / figure).stat().st_size > 1000
+    if name == "fitts":                                  # the per-width figures, printed
+        out = capsys.readouterr().out
+        assert "normal: " in out and "first touch-down off the button by width (%): 6 mm " in out
 
 
 @pytest.mark.parametrize("name,extra", [("fitts", []), ("success", ["--no-swipe"]),
