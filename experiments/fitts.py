@@ -89,9 +89,8 @@ def main(argv=None) -> int:
         else:
             print(f"{style}: a {f['a_s']:.3f} s, b {f['b_s_per_bit']:.3f} s/bit, R2 {f['r2']:.3f}, "
                   f"TP {f['throughput_bits_per_s']:.2f} bits/s")
-            mt = ", ".join(f"{c['width_mm']:g} mm {c['mt_mean_s']:.3f}" for c in f["conditions"]
-                           if len(args.distances) == 1)
-            if mt:
+            if len(args.distances) == 1:                  # one condition per width
+                mt = ", ".join(f"{c['width_mm']:g} mm {c['mt_mean_s']:.3f}" for c in f["conditions"])
                 print(f"  mean MT by width (s): {mt}")
         err = ", ".join(f"{r['width_mm']:g} mm " + ("--" if r["error_rate"] is None
                                                      else f"{100 * r['error_rate']:.1f}")
