@@ -67,6 +67,10 @@ def default_config() -> config_dict.ConfigDict:
         # not in the paper: an episode whose posture leans this much on its bounds (the joint-limit
         # term's mean nearness, 0-1; the rest pose 0.17) ends as a failure; None: never
         end_at_limit=None,
+        # not in the paper: an episode in which a joint goes this far (deg) past its range (the
+        # synthesis summary's range excess, any limited joint) ends as a failure, as end_at_limit's
+        # do; None: never. One joint alone trips it, where end_at_limit takes a mean
+        end_past_range_deg=None,
     ))
     c.curriculum = config_dict.ConfigDict(dict(
         levels=DEFAULT_LEVELS, start_level=0, threshold=0.92, min_episodes=4096,

@@ -163,6 +163,10 @@ class TouchEnv:
         if end is not None and not 0.0 < end <= 1.0:
             raise ValueError(f"env.reward.end_at_limit must be in (0, 1] or None, not {end}")
         self._end_at_limit = end
+        past = cfg.reward.get("end_past_range_deg", None)
+        if past is not None and not past > 0:
+            raise ValueError(f"env.reward.end_past_range_deg must be > 0 or None, not {past}")
+        self._end_past_range = past
         self.rest_u = rest.rest_u(self.scene_config, cfg.rest_control)
         self._rest = self._rest_data()
         start_prob = cfg.start.prob if cfg.get("start") else 0.0
@@ -346,7 +350,8 @@ class TouchEnv:
         t = self._touch(tip, info, tol)
         ev = self._events(t, info, tip, tol, diff.stage)
         near = self._near_limit(data.qpos)
-        ev = self._end_leaning(ev, near)
+        excess = jnp.where(finite, self._range_excess(data.qpos), 0.0)
+        ev = self._end_leaning(ev, near, excess)
 
         # reward terms
         goal_world = self._goal_world(info, ev["phase"])
@@ -375,7 +380,7 @@ class TouchEnv:
             **info, "rng": rng, "u": u, "step": info["step"] + 1, "contact": t.in_contact,
             "tip_pos": tip, "tip_vel": vel, "tip_acc": acc, "errors": ev["errors"],
             "fatigue": fatigue, "phase": ev["phase"], "contact_overflow": overflow,
-            "range_excess_deg": jnp.where(finite, self._range_excess(data.qpos), 0.0),
+            "range_excess_deg": excess,
         }
         new_info = _episode_stats(new_info, done, ev, r, finite)
         metrics = {
@@ -404,12 +409,17 @@ class TouchEnv:
         near = measures.near_limit(qpos[adr], lo, hi, self._limit_margin, xp=jnp)
         return jnp.where(jnp.isfinite(near), near, 1.0)
 
-    def _end_leaning(self, ev, near):
-        """With ``reward.end_at_limit``: a step whose posture leans that much on its bounds (mean
-        nearness) ends the episode as a failure, charged as leaving the screen's bounds is."""
-        if self._end_at_limit is None:
-            return {**ev, "limit_end": jnp.bool_(False)}
-        leaned = (jnp.mean(near) >= self._end_at_limit) & ~ev["success"]
+    def _end_leaning(self, ev, near, excess):
+        """The training variants' end rules: with ``reward.end_at_limit``, a step whose posture
+        leans that much on its bounds (mean nearness ``near``); with ``reward.end_past_range_deg``,
+        a step with a joint that far past its range (``excess``, deg). Either ends the episode as
+        a failure, charged as leaving the screen's bounds is (``limit_end``)."""
+        leaned = jnp.bool_(False)
+        if self._end_at_limit is not None:
+            leaned = leaned | (jnp.mean(near) >= self._end_at_limit)
+        if self._end_past_range is not None:
+            leaned = leaned | (excess > self._end_past_range)
+        leaned = leaned & ~ev["success"]
         return {**ev, "failure": ev["failure"] | leaned, "limit_end": leaned}
 
     def _range_excess(self, qpos):

@@ -120,8 +120,9 @@ def test_joint_limit_term_is_the_postures_nearness_to_its_bounds(tap_env, random
 
 def test_leaning_on_the_bounds_ends_an_episode_only_when_asked(tap_env, random_rollout):
     """``end_at_limit`` (training variant): a step whose posture's mean nearness to its bounds
-    reaches the threshold fails the episode, unless it succeeds; off (the default) nothing
-    ends for it, and every episode's ``ep_limit_end`` stays 0."""
+    reaches the threshold fails the episode, unless it succeeds; ``end_past_range_deg``: a step
+    with a joint further past its range than that fails it, whatever the mean. Off (the
+    default) nothing ends for either, and every episode's ``ep_limit_end`` stays 0."""
     import types
     from l2m_jax import env as env_lib
     for s in random_rollout:
@@ -129,15 +130,28 @@ def test_leaning_on_the_bounds_ends_an_episode_only_when_asked(tap_env, random_r
     ev = {"success": jnp.bool_(False), "failure": jnp.bool_(False)}
     rest_like = jnp.asarray([0.0, 0.0, 0.0, 0.0, 0.0, 0.2, 1.0])       # mean 0.17
     trap_like = jnp.asarray([0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0])       # mean 0.43
-    for end, near, success, fails in ((None, trap_like, False, False), (0.35, rest_like, False, False),
-                                      (0.35, trap_like, False, True), (0.35, trap_like, True, False)):
-        env_like = types.SimpleNamespace(_end_at_limit=end)
-        out = env_lib.TouchEnv._end_leaning(env_like, {**ev, "success": jnp.bool_(success)}, near)
-        assert bool(out["failure"]) == fails and bool(out["limit_end"]) == fails, (end, success)
+    cases = (  # end_at_limit, end_past_range_deg, nearness, excess (deg), success -> fails
+        (None, None, trap_like, 9.0, False, False), (0.35, None, rest_like, 9.0, False, False),
+        (0.35, None, trap_like, 0.0, False, True), (0.35, None, trap_like, 0.0, True, False),
+        # one joint 9 deg past with the rest clear: the mean rule misses it, the excess rule not
+        (None, 5.0, rest_like, 9.0, False, True), (None, 5.0, rest_like, 4.9, False, False),
+        (None, 5.0, rest_like, 9.0, True, False), (0.35, 5.0, rest_like, 9.0, False, True),
+        (0.35, 5.0, trap_like, 0.0, False, True), (0.35, 5.0, rest_like, 0.0, False, False))
+    for end, past, near, excess, success, fails in cases:
+        env_like = types.SimpleNamespace(_end_at_limit=end, _end_past_range=past)
+        out = env_lib.TouchEnv._end_leaning(env_like, {**ev, "success": jnp.bool_(success)},
+                                            near, jnp.float32(excess))
+        assert bool(out["failure"]) == fails and bool(out["limit_end"]) == fails, (end, past,
+                                                                                   excess, success)
     cfg = env_lib.default_config()
     for bad in (0.0, 1.5, -0.2):
         cfg.reward.end_at_limit = bad
         with pytest.raises(ValueError, match="end_at_limit must be in"):
+            env_lib.TouchEnv(cfg)
+    cfg = env_lib.default_config()
+    for bad in (0.0, -3.0):
+        cfg.reward.end_past_range_deg = bad
+        with pytest.raises(ValueError, match="end_past_range_deg must be > 0"):
             env_lib.TouchEnv(cfg)
 
 

@@ -150,18 +150,22 @@ def test_an_episode_leaning_on_the_bounds_ends_as_a_failure_with_the_early_charg
     """``env.reward.end_at_limit`` in the environment's step (host physics, for a quick compile):
     below the rest pose's nearness (0.17) the first step ends the episode as a failure, charged
     the terminal and more (the skipped steps), and is counted in ``ep_limit_end``; at a
-    threshold no posture of a few steps reaches, nothing ends."""
-    from l2m_jax import env as env_lib
+    threshold no posture of a few steps reaches, nothing ends. ``end_past_range_deg`` (5 deg,
+    beside the 0.9 threshold): the rest pose runs on, the wrist's deviation put 10 deg past
+    its range ends the episode at the next step, though the posture's mean nearness stays low."""
+    from l2m_jax import env as env_lib, measures
     rewards = {}
     for end in (None, 0.1, 0.9):
         cfg = env_lib.default_config()
         cfg.scene.hand = "locked"
         cfg.impl = "cpu"
         cfg.reward.end_at_limit = end
+        cfg.reward.end_past_range_deg = 5.0 if end == 0.9 else None
         env = env_lib.TouchEnv(cfg)
         state = jax.jit(env.reset)(jax.random.PRNGKey(3))
         step = jax.jit(env.step)
         action = jnp.zeros((env.action_size,))
+        start = state
         state = step(state, action)
         rewards[end] = float(state.reward)
         if end == 0.1:
@@ -171,5 +175,13 @@ def test_an_episode_leaning_on_the_bounds_ends_as_a_failure_with_the_early_charg
             for _ in range(4):
                 assert float(state.done) == 0.0 and float(state.info["ep_limit_end"]) == 0.0
                 state = step(state, action)
+        if end == 0.9:
+            adr, lo, hi, names = measures.posture_joints(env.mj_model)
+            i = names.index("deviation_r")
+            q = start.data.qpos.at[adr[i]].set(hi[i] + np.radians(10.0))
+            pushed = step(start.replace(data=start.data.replace(qpos=q)), action)
+            assert float(pushed.info["range_excess_deg"]) > 5.0
+            assert float(pushed.done) == 1.0 and float(pushed.info["ep_limit_end"]) == 1.0
+            assert float(pushed.reward) < rewards[None] - 1000.0
     assert rewards[0.9] == pytest.approx(rewards[None])
     assert rewards[0.1] < rewards[None] - 1000.0, rewards

@@ -416,6 +416,11 @@ def test_a_run_saved_before_an_entry_existed_resumes_without_it_only():
     new["reward"].update(w_joint_limit=0.0, end_at_limit=0.35)
     with pytest.raises(ValueError, match="reward.end_at_limit: None -> 0.35"):
         run_lib.resume_changes(old, new)
+    new["reward"].update(end_at_limit=None, end_past_range_deg=None)   # saved before it
+    assert run_lib.resume_changes(old, new) == []
+    new["reward"]["end_past_range_deg"] = 5.0
+    with pytest.raises(ValueError, match="reward.end_past_range_deg: None -> 5.0"):
+        run_lib.resume_changes(old, new)
 
 
 def test_learning_rate_schedule_with_and_without_a_late_start():

@@ -197,7 +197,7 @@ IDENTITY_KEYS = ("operator", "reward.", "scene.posture", "scene.hand", "ctrl_dt"
 # entries added to the config after runs were saved, and what a run without them trained with
 ABSENT_MEANS = {"obs_goal_offset": False, "reward.end_on_wrong_touch": False, "naconmax": None,
                 "reward.w_joint_limit": 0.0, "reward.limit_margin_deg": 5.0,
-                "reward.end_at_limit": None}
+                "reward.end_at_limit": None, "reward.end_past_range_deg": None}
 
 
 def _flat(d: dict, prefix: str = "") -> dict:
