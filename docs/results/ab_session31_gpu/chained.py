@@ -28,6 +28,6 @@ for f in sys.argv[1:]:
         print("  ".join(line) + f"  (from rest, after a failure or first: {rest})")
         dist = np.array([np.hypot(*np.subtract(r["target_mm"], r["from_mm"])) for r in runs])
         ok = np.array([r["success"] for r in runs])
-        cells = [f"{a}-{b} mm {ok[(dist >= a) & (dist < b)].sum()}/{((dist >= a) & (dist < b)).sum()}"
-                 for a, b in zip(BINS_MM, BINS_MM[1:])]
+        bins = [(a, b, (dist >= a) & (dist < b)) for a, b in zip(BINS_MM, BINS_MM[1:])]
+        cells = [f"{a}-{b} mm {ok[m].sum()}/{m.sum()}" for a, b, m in bins]
         print(f"{'':8} by distance moved: " + ", ".join(cells))
