@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from l2m_jax import policy as policy_lib
-from l2m_jax.runner import REPLAY_SOLVERS, SOLVER_KEYS, Runner, Task
+from l2m_jax.runner import REPLAY_SOLVERS, Runner, Task
 from l2m_jax.synthesis import PACKAGE_CHECKPOINTS, SynthesisError, find_checkpoint
 
 STYLES = ("accurate", "normal", "fast")
@@ -38,9 +38,10 @@ def parser(name: str, doc: str, styles=STYLES, runs=200) -> argparse.ArgumentPar
                         "drawn from the policy's tanh-Gaussian as in training, a diagnostic of "
                         "how the exploring policy differs from the one evaluated")
     p.add_argument("--solver", choices=tuple(REPLAY_SOLVERS), default="trained",
-                   help="constraint solver of the CPU replay: trained (the setting the policies "
-                        "were trained with, 4 / 8 Newton / line-search iterations) or mujoco "
-                        "(MuJoCo's converged default, 100 / 50; docs/results.md item 10)")
+                   help="constraint solver of the CPU replay: trained (each operator at the "
+                        "setting its policy was trained with, e.g. 4 / 8 Newton / line-search "
+                        "iterations) or mujoco (MuJoCo's converged default, 100 / 50, for all; "
+                        "docs/results.md item 10)")
     return p
 
 
@@ -127,14 +128,17 @@ def provenance(runners_: dict) -> dict:
     return {"commit": commit, "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             "checkpoints": {s: {"path": _main_policy(r).path,
                                 "actions": _main_policy(r).actions,
-                                "solver": {k: r.config.scene[k] for k in SOLVER_KEYS},
+                                "solver": r.solvers[_main_operator(r)],
                                 "record": _main_policy(r).meta.get("record", {})}
                             for s, r in runners_.items()}}
 
 
+def _main_operator(runner: Runner) -> str:
+    return "tap" if "tap" in runner.policies else next(iter(runner.policies))
+
+
 def _main_policy(runner: Runner):
-    pols = runner.policies
-    return pols["tap"] if "tap" in pols else next(iter(pols.values()))
+    return runner.policies[_main_operator(runner)]
 
 
 def write(out: Path, name: str, doc: dict) -> Path:

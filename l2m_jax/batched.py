@@ -20,7 +20,8 @@ import numpy as np
 from l2m_jax import measures, parallel, task as task_lib, touch
 from l2m_jax import env as env_lib
 from l2m_jax.policy import Policy, forward
-from l2m_jax.runner import BodyState, Outcome, Task, Trajectory, env_config_of, replay_config
+from l2m_jax.runner import (BodyState, Outcome, Task, Trajectory, env_config_of, operator_solver,
+                            replay_config)
 
 REASONS = ("running", "success", "timeout", "out_of_bounds", "swipe_broken", "nonfinite")
 
@@ -44,6 +45,7 @@ class BatchedRunner:
             own = env_config_of(pol.env_config)     # each policy observes what it was trained on
             for key in task_lib.OBS_KEYS:
                 cfg[key] = own[key]
+            cfg.scene.update(operator_solver(pol, solver))   # and steps at its own solver
             self.envs[op] = env_lib.TouchEnv(cfg)
             if self.envs[op].observation_size != pol.obs_size:
                 raise ValueError(f"policy {op!r} expects {pol.obs_size} observations; "

@@ -63,8 +63,9 @@ def _synthesize_parser(sub):
                         "(the operator tries again) or end the run")
     # the names of runner.REPLAY_SOLVERS (spelt out: --help does not import the runner)
     p.add_argument("--solver", choices=("trained", "mujoco"), default="trained",
-                   help="constraint solver of the replay: trained (the policies' own setting, "
-                        "4 / 8 Newton / line-search iterations; default) or mujoco (MuJoCo's "
+                   help="constraint solver of the replay: trained (each operator at its "
+                        "policy's own setting, e.g. 4 / 8 Newton / line-search iterations; "
+                        "default) or mujoco (MuJoCo's "
                         "converged default, 100 / 50: joint limits hold; the shipped policies "
                         "then miss the bottom of the screen, docs/results.md item 10)")
     p.add_argument("--video", action="store_true",

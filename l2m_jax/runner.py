@@ -93,16 +93,18 @@ class Outcome:
 def replay_config(policies: dict[str, Policy], posture: str | None = None,
                   solver: dict | None = None):
     """The environment config a replay of ``policies`` runs: the one they were trained on
-    (they must agree on hand model, solver and control step), with ``posture`` and the
-    ``solver`` entries (:data:`SOLVER_KEYS`) overridden. Used by :class:`Runner` and by the
-    MJX synthesis backend (:class:`l2m_jax.batched.BatchedRunner`)."""
+    (they must agree on hand model, solver type and control step), with ``posture`` and the
+    ``solver`` entries (:data:`SOLVER_KEYS`) overridden. Its solver entries are the first
+    policy's; the policies may differ in them (a swipe trained at 8 / 16 beside taps at 4 / 8):
+    each operator replays at its own (:func:`operator_solver`). Used by :class:`Runner` and by
+    the MJX synthesis backend (:class:`l2m_jax.batched.BatchedRunner`)."""
     if not policies:
         raise ValueError("a replay needs at least one policy")
     first = next(iter(policies.values()))
     trained = env_config_of(first.env_config)
     for name, pol in policies.items():
         other = env_config_of(pol.env_config)
-        for key in ("hand", "solver", "iterations", "ls_iterations"):
+        for key in ("hand", "solver"):
             if other.scene[key] != trained.scene[key]:
                 raise ValueError(f"policy {name!r} was trained with scene.{key}="
                                  f"{other.scene[key]!r}, others with {trained.scene[key]!r}")
@@ -136,6 +138,8 @@ class Runner:
                  solver: dict | None = None):
         self.policies = policies
         self.config = replay_config(policies, posture=posture, solver=solver)
+        # each operator steps at the solver it was trained with (or the override, for all)
+        self.solvers = {name: operator_solver(pol, solver) for name, pol in policies.items()}
         cfg = self.config
         self.scene_config = config_lib.scene_config(cfg)
         self.model = scene.cpu_model(self.scene_config)
@@ -190,6 +194,8 @@ class Runner:
         layout = self.layouts[task.operator]
         cfg = self.config
         m, d, idx = self.model, self.data, self.index
+        for key, value in self.solvers[task.operator].items():
+            setattr(m.opt, key, value)
         rng = rng if rng is not None else np.random.default_rng(0)
         noise_on = cfg.noise.enabled if noise_on is None else noise_on
         state = state.copy() if state is not None else self.rest_state()
@@ -300,6 +306,14 @@ def _down(first_down):
     if first_down is None:
         return None, None
     return first_down[0], first_down[1]
+
+
+def operator_solver(pol: Policy, solver: dict | None = None) -> dict:
+    """The constraint solver's settings (:data:`SOLVER_KEYS`) one policy replays at: ``solver``
+    where given (e.g. :data:`MUJOCO_SOLVER`, for every operator alike), else the policy's own
+    training setting."""
+    own = env_config_of(pol.env_config).scene
+    return {k: (solver or {}).get(k, own[k]) for k in SOLVER_KEYS}
 
 
 def env_config_of(d: dict) -> config_dict.ConfigDict:

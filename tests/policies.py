@@ -8,15 +8,17 @@ from l2m_jax import config, policy, scene, task
 
 
 def write_policy(path, *, hand="full", operator="tap", style="normal", constant=None, seed=0,
-                 hidden=(16,), noise=True, goal_offset=False):
+                 hidden=(16,), noise=True, goal_offset=False, solver=None):
     """An l2m-policy file for the default scene. ``constant``: the policy outputs this action
-    for every muscle (zero weights); otherwise small random weights."""
+    for every muscle (zero weights); otherwise small random weights. ``solver``: scene entries
+    of the constraint solver it records as trained with."""
     cfg = config.default_config()
     cfg.scene.hand = hand
     cfg.operator = operator
     cfg.reward.style = style
     cfg.noise.enabled = noise
     cfg.obs_goal_offset = goal_offset
+    cfg.scene.update(solver or {})        # e.g. {"iterations": 8, "ls_iterations": 16}
     idx = scene.scene_index(scene.mjx_model(config.scene_config(cfg)))
     layout = task.config_layout(idx.nu, cfg)
     n, a = sum(layout.values()), len(idx.free_actuators)

@@ -78,10 +78,10 @@ def test_runs_split_over_four_devices_match_one(setup):
     assert res.returncode == 0 and "OK" in res.stdout, res.stdout[-3000:] + res.stderr[-3000:]
 
 
-def test_mjx_backend_replays_at_a_chosen_solver(setup):
+def test_mjx_backend_replays_at_a_chosen_solver(setup, tmp_path):
     """``BatchedRunner(solver=...)`` builds its MJX model at those solver settings (what
     ``--backend mjx --solver mujoco`` uses) and leaves the policy's trained config alone; an
-    unknown entry is refused by name."""
+    unknown entry is refused by name; without it each operator's model is at its own setting."""
     from l2m_jax import policy
     from l2m_jax.batched import BatchedRunner
     from l2m_jax.runner import MUJOCO_SOLVER
@@ -94,6 +94,14 @@ def test_mjx_backend_replays_at_a_chosen_solver(setup):
     assert (trained["iterations"], trained["ls_iterations"]) != (100, 50)
     with pytest.raises(ValueError, match="unknown entries.*'timestep'"):
         BatchedRunner({"tap": pol}, solver={"timestep": 0.001})
+    # a swipe trained at 8 / 16 beside the taps at 4 / 8: each operator's MJX model its own
+    swipe = policy.load(write_policy(tmp_path / "swipe.npz", hand="locked", operator="swipe",
+                                     solver={"iterations": 8, "ls_iterations": 16}))
+    for solver, want in ((None, {"tap": (4, 8), "swipe": (8, 16)}),
+                         (MUJOCO_SOLVER, {"tap": (100, 50), "swipe": (100, 50)})):
+        envs = BatchedRunner({"tap": pol, "swipe": swipe}, solver=solver).envs
+        assert {op: (int(e.mjx_model.opt.iterations), int(e.mjx_model.opt.ls_iterations))
+                for op, e in envs.items()} == want
 
 
 def test_mjx_backend_runs_mjx_whatever_physics_the_policy_trained_on(tmp_path):

@@ -111,6 +111,31 @@ def test_each_policy_observes_its_own_layout(tmp_path):
         assert out.steps == 5 and np.all(np.isfinite(traj.tip))
 
 
+def test_each_operator_replays_at_the_solver_it_was_trained_with(tmp_path):
+    """Taps trained at 4 / 8 beside a swipe trained at 8 / 16 (the shipped pair): one runner
+    takes both and steps each operator at its own setting, one after the other in a chain;
+    ``solver=`` puts every operator at the override; another hand model is still refused."""
+    tap = policy_lib.load(write_policy(tmp_path / "tap.npz"))
+    swipe = policy_lib.load(write_policy(tmp_path / "swipe.npz", operator="swipe",
+                                         solver={"iterations": 8, "ls_iterations": 16}))
+    r = Runner({"tap": tap, "swipe": swipe})
+    assert r.solvers["tap"]["iterations"] == 4 and r.solvers["swipe"]["iterations"] == 8
+    state = None
+    for t, want in ((Task("tap", (0.0, 0.0), 10.0), (4, 8)),
+                    (Task("swipe", (0.0, 0.0), 10.0, end_mm=(0.0, 30.0)), (8, 16)),
+                    (Task("tap", (0.0, 0.0), 10.0), (4, 8))):
+        traj, state, out = r.run(t, state, noise_on=False, max_steps=3, stop_on_success=False)
+        assert (r.model.opt.iterations, r.model.opt.ls_iterations) == want
+        assert out.steps == 3 and np.all(np.isfinite(traj.tip))
+    conv = Runner({"tap": tap, "swipe": swipe}, solver=MUJOCO_SOLVER)
+    assert conv.solvers["tap"] == conv.solvers["swipe"] == MUJOCO_SOLVER
+    conv.run(Task("swipe", (0.0, 0.0), 10.0, end_mm=(0.0, 30.0)), noise_on=False, max_steps=1)
+    assert (conv.model.opt.iterations, conv.model.opt.ls_iterations) == (100, 50)
+    full = policy_lib.load(write_policy(tmp_path / "full.npz", hand="locked", operator="swipe"))
+    with pytest.raises(ValueError, match="scene.hand"):
+        Runner({"tap": tap, "swipe": full})
+
+
 def test_solver_override_replays_with_mujocos_converged_solver(scripted):
     """``Runner(solver=MUJOCO_SOLVER)``: the CPU model gets MuJoCo's default solver (100 / 50
     iterations, 1e-8) instead of the policy's training setting (4 / 8, 1e-6); the policy's own
