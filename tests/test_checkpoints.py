@@ -15,7 +15,7 @@ SHIPPED = sorted(PACKAGE_CHECKPOINTS.glob("*.npz"))
 # training state (checkpoints/training/RUN.tar.gz, a run directory RUN/) of each policy
 RUN_OF = {"tap_normal.npz": "tap_normal", "tap_fast.npz": "tap_fast",
           "tap_accurate.npz": "tap_accurate", "tap_normal_handheld.npz": "tap_handheld",
-          "swipe.npz": "swipe"}
+          "swipe.npz": "swipe_jlpast"}
 
 
 def test_the_five_operators_ship():
