@@ -16,6 +16,7 @@ from l2m_jax.runner import REPLAY_SOLVERS, Runner, Task
 from l2m_jax.synthesis import PACKAGE_CHECKPOINTS, SynthesisError, find_checkpoint
 
 STYLES = ("accurate", "normal", "fast")
+ROOT = Path(__file__).resolve().parent.parent
 
 # The single-tap studies (endpoints, velocity, effort, dtw): tap a start button, then a 10 mm
 # target 50 mm further down the screen (phone frame, mm).
@@ -117,15 +118,25 @@ def tap_from(runner: Runner, rng, start_mm, target_mm, width_mm, start_width_mm=
     return res
 
 
+def git_commit(root: Path = ROOT) -> str:
+    """The commit checked out at ``root`` (short hash), with "-dirty" when tracked files differ
+    from it, as ``git describe --dirty`` marks it: figures made from uncommitted code say so.
+    "unknown" outside a git checkout (an installed package)."""
+    def git(*args):
+        return subprocess.run(["git", *args], capture_output=True, text=True, check=True,
+                              cwd=root).stdout.strip()
+    try:
+        commit = git("rev-parse", "--short", "HEAD")
+        dirty = git("status", "--porcelain", "--untracked-files=no")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return commit + ("-dirty" if dirty else "")
+
+
 def provenance(runners_: dict) -> dict:
     """Commit, date, and the checkpoint (path, training record) behind each runner: its tap
     policy, or its only policy (e.g. a swipe runner)."""
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                                text=True).stdout.strip()
-    except Exception:
-        commit = "unknown"
-    return {"commit": commit, "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    return {"commit": git_commit(), "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             "checkpoints": {s: {"path": _main_policy(r).path,
                                 "actions": _main_policy(r).actions,
                                 "solver": r.solvers[_main_operator(r)],

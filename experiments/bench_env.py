@@ -26,7 +26,6 @@ import datetime as dt
 import json
 import os
 import platform
-import subprocess
 import time
 from pathlib import Path
 
@@ -47,14 +46,6 @@ def time_two_calls(run, state):
         jax.block_until_ready(state.obs)
         times.append(time.perf_counter() - t)
     return times[0], times[1]
-
-
-def _git_commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, check=True).stdout.strip()
-    except Exception:
-        return "unknown"
 
 
 def env_config(hand: str, solver: str, impl: str):
@@ -196,10 +187,11 @@ def main(argv=None) -> int:
                         "ratio_to_cpu": round(ratio, 2) if ratio else None})
         print(f"  {impl:10s} {hand:6s} {solver:7s} batch {r['batch']:6d}: "
               f"{r['physics_steps_per_s']:>13,.0f}" + (f"  x{ratio:.1f}" if ratio else ""))
+    from experiments._common import git_commit
     out = args.out or Path("docs/benchmarks") / f"bench_env_{kind.replace(' ', '_')}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     doc = {"date": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
-           "commit": _git_commit(), "device": kind, "backend": jax.default_backend(),
+           "commit": git_commit(), "device": kind, "backend": jax.default_backend(),
            "jax": jax.__version__, "mujoco": mujoco.__version__, "cpu_cores": os.cpu_count(),
            "host": platform.node(), "solvers": SOLVERS, "rows": rows, "best": summary}
     out.write_text(json.dumps(doc, indent=1))

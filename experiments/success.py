@@ -2,8 +2,9 @@
 screen and swipes of 20-100 mm in the four directions, from rest and chained (each movement
 from where the previous one ended), within the episode limit, with motor noise; rates with
 Wilson 95 % intervals; taps also per horizontal band of the screen (`by_row_mm`, top first),
-and how often the first touch-down is on the button (`first_touch_on_target`: aim, not only
-persistence).
+how often the first touch-down is on the button (`first_touch_on_target`: aim, not only
+persistence), and, chained, per vertical travel from the previous movement's end to this one's
+start (`by_move_mm`).
 
     python -m experiments.success [--styles accurate normal fast] [--runs 200] [--width 10]
         [--posture flat|handheld] [--no-swipe]
@@ -34,6 +35,17 @@ def _line(name: str, d: dict) -> str:
             f"{100 * d['ci95'][0]:.1f}-{100 * d['ci95'][1]:.1f})")
 
 
+def _moves(d: dict) -> str:
+    """A chained study's tally by the vertical travel to the movement's start (``by_move_mm``,
+    with intervals added here), for its summary line; "" from rest."""
+    if "by_move_mm" not in d:
+        return ""
+    d["by_move_mm"] = _groups_with_ci(d["by_move_mm"])
+    moves = ", ".join(f"{k}: {v['successes']}/{v['n']}" for k, v in d["by_move_mm"].items()
+                      if v["n"])
+    return f" [travel first, y mm: {moves}]"
+
+
 def main(argv=None) -> int:
     p = C.parser("success", __doc__.split("\n\n")[0])
     p.add_argument("--width", type=float, default=10.0, help="tap button diameter, mm (10)")
@@ -51,7 +63,7 @@ def main(argv=None) -> int:
             rows = ", ".join(f"{k}: {v['successes']}/{v['n']}" for k, v in d["by_row_mm"].items())
             lines.append(_line(f"tap {style} {args.width:g} mm from {start}", d)
                          + f", first touch-down on the button {d['first_touch_on_target']}"
-                         f"/{d['n']} [rows, y mm: {rows}]")
+                         f"/{d['n']} [rows, y mm: {rows}]" + _moves(d))
             print(lines[-1], flush=True)
     swipe, swipe_missing = {}, None
     if not args.no_swipe:
@@ -76,7 +88,7 @@ def main(argv=None) -> int:
                 swipe[start] = d
                 per = ", ".join(f"{k} {100 * v['success_rate']:.0f} %"
                                 for k, v in d["by_direction"].items() if v["n"])
-                lines.append(_line(f"swipe from {start}", d) + f" [{per}]")
+                lines.append(_line(f"swipe from {start}", d) + f" [{per}]" + _moves(d))
                 print(lines[-1], flush=True)
     path = C.write(args.out, "success", {
         "taps": taps, "swipes": swipe, "missing_styles": missing, "missing_swipe": swipe_missing,

@@ -51,7 +51,8 @@ def tap_success(runner: Runner, width_mm: float = 10.0, n: int = 200, seed: int 
     """Success rate of ``n`` taps on ``width_mm`` buttons anywhere on the screen, within the
     episode limit, with motor noise. ``chained``: each tap starts where the previous ended
     (after a failure, from rest). ``runs`` records each tap: target, where it started
-    (``from_mm``, None from rest), outcome.
+    (``from_mm``, None from rest), outcome; chained, ``by_move_mm`` tallies them by the
+    vertical travel to the target (:func:`by_move`).
 
     Aim: ``first_touch_on_target`` counts the runs whose first touch-down is on the button (a
     success with no wrong touch-down before it); ``wrong_downs_before_success`` is the mean
@@ -77,6 +78,7 @@ def tap_success(runner: Runner, width_mm: float = 10.0, n: int = 200, seed: int 
             "errors_per_success": float(sum(x["errors"] for x in rows) / max(d["successes"], 1)),
             "movement_time_s_median": float(np.median(times)) if times else None,
             "by_row_mm": by_row(rows, runner.scene_config.phone, width_mm),
+            **({"by_move_mm": by_move(rows, "target_mm")} if chained else {}),
             "runs": rows}
 
 
@@ -96,6 +98,31 @@ def by_row(rows: list[dict], phone, width_mm: float, n_rows: int = 4) -> dict:
     band = [int(np.clip((edges[0] - x["target_mm"][1]) // height, 0, n_rows - 1)) for x in rows]
     return {f"{hi:g} to {lo:g}": _tally([x for x, b in zip(rows, band) if b == i])
             for i, (hi, lo) in enumerate(zip(edges[:-1], edges[1:]))}
+
+
+MOVE_BANDS_MM = (45.0, 90.0)
+
+
+def by_move(rows: list[dict], start_key: str, bands_mm=MOVE_BANDS_MM) -> dict:
+    """The runs of a chained study tallied by the way the finger had to travel first: the
+    vertical component (phone frame, up positive) of the move from where the previous movement
+    ended (``from_mm``) to where this one starts (``start_key``: a tap's ``target_mm``, a
+    swipe's ``start_mm``), in bands "down 90+", "down 45-90", "within 45", "up 45-90", "up 90+"
+    (mm, for the default ``bands_mm``; a move on an edge counts in the farther band); runs that
+    started from rest (the first, and each after a failure) under "from rest". On a screen
+    twice as tall as it is wide the long moves are the vertical ones."""
+    lo, hi = bands_mm
+    keys = [f"down {hi:g}+", f"down {lo:g}-{hi:g}", f"within {lo:g}", f"up {lo:g}-{hi:g}",
+            f"up {hi:g}+"]
+    groups: dict = {k: [] for k in [*keys, "from rest"]}
+    for x in rows:
+        if x["from_mm"] is None:
+            groups["from rest"].append(x)
+            continue
+        dy = x[start_key][1] - x["from_mm"][1]
+        i = 2 if abs(dy) < lo else (1 if abs(dy) < hi else 0)
+        groups[keys[i] if dy < 0 else keys[4 - i]].append(x)
+    return {k: _tally(v) for k, v in groups.items()}
 
 
 def random_swipes(rng: np.random.Generator, n: int, phone, region_radius_mm: float = 8.0,
@@ -126,7 +153,9 @@ def swipe_success(runner: Runner, n: int = 200, seed: int = 0, chained: bool = F
                   region_radius_mm: float | None = None) -> dict:
     """Share of ``n`` swipes (:func:`random_swipes`) that touch down in the start region and keep
     contact until the end region, within the episode limit, with motor noise; overall, per
-    direction and per length band. ``chained``: each swipe starts where the previous ended."""
+    direction and per length band. ``chained``: each swipe starts where the previous ended
+    (after a failure, from rest), and ``by_move_mm`` tallies them by the vertical travel to the
+    start region (:func:`by_move`)."""
     cfg = runner.config
     r = cfg.swipe.region_radius_mm if region_radius_mm is None else region_radius_mm
     rng = np.random.default_rng(seed)
@@ -155,4 +184,5 @@ def swipe_success(runner: Runner, n: int = 200, seed: int = 0, chained: bool = F
             "by_length_mm": {f"{a}-{b}": summary([x for x in rows if a <= x["length_mm"] < b
                                                   or (b == 100 and x["length_mm"] == 100)])
                              for a, b in bands},
+            **({"by_move_mm": by_move(rows, "start_mm")} if chained else {}),
             "runs": rows}

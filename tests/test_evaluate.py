@@ -63,3 +63,26 @@ def test_taps_are_tallied_in_the_screen_band_of_their_target():
         assert got[key]["n"] == len(mine)
         assert got[key]["successes"] == sum(r["success"] for r in mine)
     assert sum(v["n"] for v in got.values()) == len(rows)
+
+
+def test_chained_runs_are_tallied_by_the_vertical_travel_to_their_start():
+    """`by_move`: the vertical part of the move from the previous end to this start, in five
+    bands (an edge in the farther band), runs from rest apart; each run counted once."""
+    moves = [(0.0, -120.0), (5.0, -90.0), (-30.0, -45.0), (0.0, -44.9), (40.0, 0.0),
+             (0.0, 44.9), (0.0, 45.0), (0.0, 89.9), (-3.0, 90.0), None]
+    want = ["down 90+", "down 90+", "down 45-90", "within 45", "within 45", "within 45",
+            "up 45-90", "up 45-90", "up 90+", "from rest"]
+    rows = []
+    for i, m in enumerate(moves):
+        start = [1.0, -10.0]
+        from_mm = None if m is None else [start[0] - m[0], start[1] - m[1]]
+        rows.append({"start_mm": start, "from_mm": from_mm, "success": i % 3 != 0,
+                     "reason": "success" if i % 3 else "timeout"})
+    got = evaluate.by_move(rows, "start_mm")
+    assert list(got) == ["down 90+", "down 45-90", "within 45", "up 45-90", "up 90+",
+                         "from rest"]
+    for key, tally in got.items():
+        mine = [r for r, w in zip(rows, want) if w == key]
+        assert tally["n"] == len(mine)
+        assert tally["successes"] == sum(r["success"] for r in mine)
+    assert sum(v["n"] for v in got.values()) == len(rows)

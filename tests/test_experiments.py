@@ -100,6 +100,13 @@ def test_success_reports_taps_and_swipes_with_intervals(ckpts, tmp_path):
     for runs in (taps["chained"]["runs"], doc["swipes"]["chained"]["runs"]):
         assert len(runs) == 4 and runs[0]["from_mm"] is None
         assert all((b["from_mm"] is not None) == a["success"] for a, b in zip(runs, runs[1:]))
+    # chained, per vertical travel to the start: every run once, those from rest apart
+    for d in (taps["chained"], doc["swipes"]["chained"]):
+        moves = d["by_move_mm"]
+        assert sum(v["n"] for v in moves.values()) == 4
+        assert sum(v["successes"] for v in moves.values()) == d["successes"]
+        assert moves["from rest"]["n"] == sum(r["from_mm"] is None for r in d["runs"])
+    assert "by_move_mm" not in taps["rest"] and "by_move_mm" not in doc["swipes"]["rest"]
 
 
 def test_aitw_demo_runs(ckpts, tmp_path):
@@ -307,3 +314,25 @@ def test_aim_movement_frame_measures_along_and_across_the_movement():
     n, on, off = touch.NONE, touch.ON_TARGET, touch.ELSEWHERE
     assert aim.wrong_contact_bouts([n, off, off, n, off, on, off]) == [2, 1, 1]
     assert aim.wrong_contact_bouts([n, on, n]) == []
+
+
+def test_results_name_the_commit_and_say_when_the_tree_was_dirty(tmp_path, monkeypatch):
+    """`git_commit`: the short hash, "-dirty" once a tracked file differs from it (untracked
+    files do not count), "unknown" outside a checkout."""
+    import subprocess
+    from experiments._common import git_commit
+
+    def git(*a):
+        return subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *a],
+                              cwd=tmp_path, check=True, capture_output=True, text=True).stdout
+    monkeypatch.setenv("GIT_CEILING_DIRECTORIES", str(tmp_path.parent))  # no repo above it
+    assert git_commit(tmp_path) == "unknown"
+    git("init", "-q")
+    (tmp_path / "a.txt").write_text("1")
+    git("add", "a.txt")
+    git("commit", "-q", "-m", "one")
+    head = git("rev-parse", "--short", "HEAD").strip()
+    (tmp_path / "new.txt").write_text("untracked")
+    assert git_commit(tmp_path) == head
+    (tmp_path / "a.txt").write_text("2")
+    assert git_commit(tmp_path) == head + "-dirty"
