@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import platform
 import subprocess
 import sys
 import time
@@ -133,10 +135,39 @@ def git_commit(root: Path = ROOT) -> str:
     return commit + ("-dirty" if dirty else "")
 
 
+def environment() -> dict:
+    """What a study's figures depend on besides the code and the checkpoints: the versions of
+    the packages that compute them and the machine. The replay is deterministic on one machine,
+    but the same commit and checkpoints gave other draws on another (docs/results.md item 10,
+    session 35): the arm's dynamics amplify the last bits of floating point."""
+    from importlib import metadata
+    versions = {}
+    for name in ("mujoco", "numpy", "jax", "jaxlib"):
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    cpu, flags = platform.processor() or "unknown", []
+    try:
+        info = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        info = []
+    for line in info:
+        key, _, value = line.partition(":")
+        if key.strip() == "model name" and cpu in ("unknown", platform.machine()):
+            cpu = value.strip()
+        elif key.strip() == "flags":
+            flags = [f for f in ("fma", "avx2", "avx512f") if f in value.split()]
+            break
+    return {"python": platform.python_version(), **versions, "machine": platform.machine(),
+            "cpu": cpu, "cpu_flags": flags, "cores": os.cpu_count()}
+
+
 def provenance(runners_: dict) -> dict:
-    """Commit, date, and the checkpoint (path, training record) behind each runner: its tap
-    policy, or its only policy (e.g. a swipe runner)."""
+    """Commit, date, environment (:func:`environment`), and the checkpoint (path, training
+    record) behind each runner: its tap policy, or its only policy (e.g. a swipe runner)."""
     return {"commit": git_commit(), "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "environment": environment(),
             "checkpoints": {s: {"path": _main_policy(r).path,
                                 "actions": _main_policy(r).actions,
                                 "solver": r.solvers[_main_operator(r)],

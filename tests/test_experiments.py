@@ -66,6 +66,11 @@ def test_success_reports_taps_and_swipes_with_intervals(ckpts, tmp_path):
                        "--out", str(tmp_path), "--solver", "mujoco"])
     assert rc == 0
     doc = json.loads((tmp_path / "success.json").read_text())
+    # the environment the figures came from is on record beside the commit
+    import mujoco
+    env = doc["environment"]
+    assert env["mujoco"] == mujoco.__version__ and env["numpy"] == np.__version__
+    assert env["cores"] >= 1 and isinstance(env["cpu"], str) and isinstance(env["cpu_flags"], list)
     # --solver mujoco: both runners replayed at MuJoCo's converged solver, on record
     assert {k: v["solver"]["iterations"] for k, v in doc["checkpoints"].items()} == {
         "normal": 100, "swipe": 100}
