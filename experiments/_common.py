@@ -120,16 +120,22 @@ def tap_from(runner: Runner, rng, start_mm, target_mm, width_mm, start_width_mm=
     return res
 
 
+# What a study's figures are computed from: a tracked change here marks them "-dirty". Outputs
+# (docs/results/, which the studies write one after another) and prose are not in it.
+SOURCE_PATHS = ("l2m_jax", "experiments", "mjcf", "checkpoints", "tools", "pyproject.toml")
+
+
 def git_commit(root: Path = ROOT) -> str:
-    """The commit checked out at ``root`` (short hash), with "-dirty" when tracked files differ
-    from it, as ``git describe --dirty`` marks it: figures made from uncommitted code say so.
+    """The commit checked out at ``root`` (short hash), with "-dirty" when a tracked file the
+    figures are computed from (:data:`SOURCE_PATHS`: code, scene, checkpoints) differs from it,
+    as ``git describe --dirty`` marks a tree: figures made from uncommitted code say so.
     "unknown" outside a git checkout (an installed package)."""
     def git(*args):
         return subprocess.run(["git", *args], capture_output=True, text=True, check=True,
                               cwd=root).stdout.strip()
     try:
         commit = git("rev-parse", "--short", "HEAD")
-        dirty = git("status", "--porcelain", "--untracked-files=no")
+        dirty = git("status", "--porcelain", "--untracked-files=no", "--", *SOURCE_PATHS)
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
     return commit + ("-dirty" if dirty else "")
@@ -139,7 +145,8 @@ def environment() -> dict:
     """What a study's figures depend on besides the code and the checkpoints: the versions of
     the packages that compute them and the machine. The replay is deterministic on one machine,
     but the same commit and checkpoints gave other draws on another (docs/results.md item 10,
-    session 35): the arm's dynamics amplify the last bits of floating point."""
+    sessions 34-35), most likely from the last bits of floating point, which the arm's dynamics
+    amplify."""
     from importlib import metadata
     versions = {}
     for name in ("mujoco", "numpy", "jax", "jaxlib"):

@@ -322,8 +322,9 @@ def test_aim_movement_frame_measures_along_and_across_the_movement():
 
 
 def test_results_name_the_commit_and_say_when_the_tree_was_dirty(tmp_path, monkeypatch):
-    """`git_commit`: the short hash, "-dirty" once a tracked file differs from it (untracked
-    files do not count), "unknown" outside a checkout."""
+    """`git_commit`: the short hash, "-dirty" once a tracked source file differs from it
+    (untracked files and outputs such as docs/results/ do not count), "unknown" outside a
+    checkout."""
     import subprocess
     from experiments._common import git_commit
 
@@ -333,11 +334,15 @@ def test_results_name_the_commit_and_say_when_the_tree_was_dirty(tmp_path, monke
     monkeypatch.setenv("GIT_CEILING_DIRECTORIES", str(tmp_path.parent))  # no repo above it
     assert git_commit(tmp_path) == "unknown"
     git("init", "-q")
-    (tmp_path / "a.txt").write_text("1")
-    git("add", "a.txt")
+    code, out = tmp_path / "l2m_jax" / "a.py", tmp_path / "docs" / "results" / "r.json"
+    for f in (code, out):
+        f.parent.mkdir(parents=True)
+        f.write_text("1")
+    git("add", ".")
     git("commit", "-q", "-m", "one")
     head = git("rev-parse", "--short", "HEAD").strip()
-    (tmp_path / "new.txt").write_text("untracked")
+    (tmp_path / "l2m_jax" / "new.py").write_text("untracked")
+    out.write_text("2")                      # a study's output, rewritten by the next study
     assert git_commit(tmp_path) == head
-    (tmp_path / "a.txt").write_text("2")
+    code.write_text("2")
     assert git_commit(tmp_path) == head + "-dirty"
