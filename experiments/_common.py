@@ -143,10 +143,10 @@ def git_commit(root: Path = ROOT) -> str:
 
 def environment() -> dict:
     """What a study's figures depend on besides the code and the checkpoints: the versions of
-    the packages that compute them and the machine. The replay is deterministic on one machine,
-    but the same commit and checkpoints gave other draws on another (docs/results.md item 10,
-    sessions 34-35), most likely from the last bits of floating point, which the arm's dynamics
-    amplify."""
+    the packages that compute them and the machine. Until session 36 the same commit and
+    checkpoints gave other runs on another machine (the rest state's solve and numpy's BLAS and
+    vector code: docs/results.md item 10, session 36); the replay's arithmetic is now the same
+    on every x86-64 machine with FMA (l2m_jax.numerics), the packages' versions still count."""
     from importlib import metadata
     versions = {}
     for name in ("mujoco", "numpy", "jax", "jaxlib"):

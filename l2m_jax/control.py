@@ -13,18 +13,22 @@ from __future__ import annotations
 
 import numpy as np
 
+from l2m_jax import numerics
+
 SIGMOID_GAIN = 5.0
 SIGMOID_CENTRE = 0.5
 
 
 def control_map(u, xp=np):
     """Relative control state -> muscle excitation (MuJoCo ``ctrl``), elementwise."""
-    return 1.0 / (1.0 + xp.exp(-SIGMOID_GAIN * (u - SIGMOID_CENTRE)))
+    exp = numerics.exp if xp is np else xp.exp      # numpy: the same bits on every machine
+    return 1.0 / (1.0 + exp(-SIGMOID_GAIN * (u - SIGMOID_CENTRE)))
 
 
 def inverse_control_map(ctrl, xp=np):
     """Excitation -> relative control state (inverse of :func:`control_map`)."""
-    return SIGMOID_CENTRE + xp.log(ctrl / (1.0 - ctrl)) / SIGMOID_GAIN
+    log = numerics.log if xp is np else xp.log
+    return SIGMOID_CENTRE + log(ctrl / (1.0 - ctrl)) / SIGMOID_GAIN
 
 
 def expand_action(action, free_actuators, nu, xp=np):

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from l2m_jax import numerics
+
 FORMAT = "l2m-policy"
 VERSION = 1
 
@@ -27,14 +29,21 @@ class PolicyError(ValueError):
 
 def _swish(x, xp=np):
     """x * sigmoid(x), written with tanh so that large |x| cannot overflow."""
-    return x * 0.5 * (1.0 + xp.tanh(0.5 * x))
+    tanh = numerics.tanh if xp is np else xp.tanh     # numpy: the same bits on every machine
+    return x * 0.5 * (1.0 + tanh(0.5 * x))
 
 
 def network_output(layers, obs_mean, obs_std, obs, xp=np):
-    """The raw output ``[loc, scale]`` of the exported network (normalise, swish MLP)."""
+    """The raw output ``[loc, scale]`` of the exported network (normalise, swish MLP). ``layers``:
+    ``(w, b)`` pairs, or for numpy :class:`~l2m_jax.numerics.FixedDense` layers made once."""
     x = (obs - obs_mean) / obs_std
-    for i, (w, b) in enumerate(layers):
-        x = x @ w + b
+    for i, layer in enumerate(layers):
+        if xp is np:    # a product that is the same on every machine (l2m_jax.numerics)
+            x = (layer if isinstance(layer, numerics.FixedDense)
+                 else numerics.FixedDense(*layer))(x)
+        else:
+            w, b = layer
+            x = x @ w + b
         if i < len(layers) - 1:
             x = _swish(x, xp)
     return x
@@ -43,7 +52,8 @@ def network_output(layers, obs_mean, obs_std, obs, xp=np):
 def forward(layers, obs_mean, obs_std, obs, action_size: int, xp=np):
     """The exported policy network's deterministic action, ``tanh(loc)``. ``xp`` is numpy (CPU
     runner) or jax.numpy (batched synthesis)."""
-    return xp.tanh(network_output(layers, obs_mean, obs_std, obs, xp)[..., :action_size])
+    tanh = numerics.tanh if xp is np else xp.tanh
+    return tanh(network_output(layers, obs_mean, obs_std, obs, xp)[..., :action_size])
 
 
 MIN_STD = 1e-3   # Brax's NormalTanhDistribution: scale = softplus(raw) + min_std
@@ -77,6 +87,7 @@ class Policy:
         self.obs_mean = np.asarray(obs_mean, np.float32)
         self.obs_std = np.asarray(obs_std, np.float32)
         self.layers = [(np.asarray(w, np.float32), np.asarray(b, np.float32)) for w, b in layers]
+        self._dense = [numerics.FixedDense(w, b) for w, b in self.layers]
         self.path = path
         self.obs_size = int(meta["obs_size"])
         self.action_size = int(meta["action_size"])
@@ -87,7 +98,7 @@ class Policy:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Action(s) in [-1, 1] for observation(s) of shape (..., obs_size)."""
-        return forward(self.layers, self.obs_mean, self.obs_std, self._checked(obs),
+        return forward(self._dense, self.obs_mean, self.obs_std, self._checked(obs),
                        self.action_size)
 
     def _checked(self, obs) -> np.ndarray:
@@ -115,7 +126,7 @@ class SampledPolicy(Policy):
         self.rng = np.random.default_rng(seed)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        x = network_output(self.layers, self.obs_mean, self.obs_std, self._checked(obs))
+        x = network_output(self._dense, self.obs_mean, self.obs_std, self._checked(obs))
         loc, scale = loc_scale(x, self.action_size)
         return np.tanh(loc + scale * self.rng.standard_normal(loc.shape)).astype(np.float32)
 

@@ -8,11 +8,20 @@ see docs/training.md) instead starts from the activations that best hold the sta
 a static optimisation, solved once per scene, minimising the joint accelerations of the arm
 (hand joints excluded: they rest against their limits) with a small activation penalty.
 ``rest_control="zero"`` gives the reference behaviour.
+
+The optimisation stops short of convergence (a flat optimum: 35 muscles hold 7 joints), and
+where it stops depends on the BLAS kernels of the machine it runs on: two machines found
+activations up to 0.09 apart, and so started every run from another rest state (docs/results.md
+item 10, session 36). So the solutions for the shipped policies' scenes are solved once and
+stored in ``mjcf/rest_hold.json`` (``tools/rest_hold.py`` writes it); a scene that is not stored
+is solved on the spot.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import json
 
 import mujoco
 import numpy as np
@@ -46,8 +55,38 @@ def joint_accelerations(model, data, qpos, act, dofs) -> np.ndarray:
     return data.qacc[dofs].copy()
 
 
+HOLD_FILE = scene.MJCF_DIR / "rest_hold.json"
+
+
+def scene_key(cfg: scene.SceneConfig) -> dict:
+    """A scene config as the JSON the store keeps it in (every field: any of them may move the
+    solution)."""
+    return json.loads(json.dumps(dataclasses.asdict(cfg)))
+
+
+@functools.lru_cache(maxsize=1)
+def stored_holds() -> tuple:
+    """The stored hold activations, ``({"scene": scene_key, "act": [nu floats]}, ...)``."""
+    if not HOLD_FILE.exists():
+        return ()
+    with open(HOLD_FILE) as f:
+        doc = json.load(f)
+    if doc.get("format") != "l2m-rest-hold" or doc.get("version") != 1:
+        raise ValueError(f"{HOLD_FILE}: not an l2m-rest-hold version 1 file")
+    return tuple(doc["holds"])
+
+
 @functools.lru_cache(maxsize=8)
 def _hold(cfg: scene.SceneConfig) -> np.ndarray:
+    key = scene_key(cfg)
+    for entry in stored_holds():
+        if entry["scene"] == key:
+            return np.asarray(entry["act"], np.float64)
+    return solve_hold(cfg)
+
+
+def solve_hold(cfg: scene.SceneConfig) -> np.ndarray:
+    """The activations that best hold the start pose still (module docstring), solved here."""
     model = scene.mjx_model(cfg)
     idx = scene.scene_index(model)
     d = mujoco.MjData(model)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from l2m_jax import touch
+from l2m_jax import numerics, touch
 
 TAP, SWIPE = 0, 1
 
@@ -56,7 +56,8 @@ def goal_offset(tip_world, goal_world_pos, tip_radius, screen, xp=np):
     under = touch.to_phone(tip_world, screen, xp) * 1000.0
     under = under - xp.asarray([0.0, 0.0, tip_radius * 1000.0])
     goal = touch.to_phone(goal_world_pos, screen, xp) * 1000.0
-    return xp.tanh((goal - under) / GOAL_OFFSET_MM)
+    tanh = numerics.tanh if xp is np else xp.tanh     # numpy: the same bits on every machine
+    return tanh((goal - under) / GOAL_OFFSET_MM)
 
 
 # Swipe directions in the phone frame, in the order the environment draws them.
@@ -99,7 +100,7 @@ def task_events(operator, t: touch.Touch, info, tip_phone, tol, n_steps, bounds,
         phase = xp.where(starts, 1, info["phase"])
         swiping = phase == 1
         broken = swiping & ~t.in_contact
-        at_end = xp.linalg.norm(t.point_mm - info["end_mm"]) <= r
+        at_end = xp.linalg.norm(t.point_mm - info["end_mm"], axis=-1) <= r   # axis: no BLAS dot
         success = swiping & t.in_contact & at_end
         wrong_contact = xp.zeros((), bool)
         wrong_down = t.down & (t.state == touch.ELSEWHERE) & (info["phase"] == 0)
@@ -134,10 +135,10 @@ def observation(layout, act, info, touch_state, screen, operator, n_steps, xp=np
         "tip_vel": xp.clip(info["tip_vel"], -5.0, 5.0),
         "goal_pos": normalise_pos(goal, xp),
         "next_goal_pos": normalise_pos(phone_mm_to_world(info["end_mm"], screen, xp), xp),
-        "distance": xp.linalg.norm(info["tip_pos"] - goal)[None] / 0.25,
+        "distance": xp.linalg.norm(info["tip_pos"] - goal, axis=-1)[None] / 0.25,
         "width": xp.asarray(info["width_mm"])[None] / 20.0,
         "contact": one_hot,
-        "fatigue": xp.tanh(xp.asarray(info["fatigue"]))[None],
+        "fatigue": (numerics.tanh if xp is np else xp.tanh)(xp.asarray(info["fatigue"]))[None],
         "operator": xp.asarray([TAP if operator == "tap" else SWIPE], xp.float32),
         "time": (xp.asarray(info["step"]).astype(xp.float32) / n_steps)[None],
         "control": info["u"],
@@ -151,6 +152,7 @@ def observation(layout, act, info, touch_state, screen, operator, n_steps, xp=np
 def effort_rate(force, fmax, xp=np):
     """Consumed-endurance rate (%/s) of the most-loaded muscle (see :mod:`l2m_jax.effort`)."""
     f = 100.0 * xp.abs(force) / fmax
-    e = 1236.5 / xp.power(xp.maximum(f - 15.0, 1e-6), 0.618) - 72.5
+    power = numerics.power if xp is np else xp.power   # numpy: the same bits on every machine
+    e = 1236.5 / power(xp.maximum(f - 15.0, 1e-6), 0.618) - 72.5
     rate = xp.where(f > 15.0, 100.0 / xp.maximum(e, 1e-3), 0.0)
     return xp.max(rate)

@@ -23,6 +23,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from l2m_jax import numerics
+
 NONE, ON_TARGET, ELSEWHERE = 0, 1, 2
 CONTACT_STATES = ("none", "on_target", "elsewhere")
 
@@ -59,11 +61,15 @@ class Touch(NamedTuple):
 
 def to_phone(p_world, screen: Screen, xp=np):
     """World point(s) -> phone frame (metres)."""
+    if xp is np:       # the CPU replay: a product that does not depend on the BLAS kernel
+        return numerics.matmul(np.asarray(p_world) - screen.centre, screen.rot)
     return (p_world - screen.centre) @ screen.rot
 
 
 def to_world(p_phone, screen: Screen, xp=np):
     """Phone-frame point(s) (metres) -> world."""
+    if xp is np:
+        return numerics.matmul(p_phone, screen.rot.T) + screen.centre
     return p_phone @ screen.rot.T + screen.centre
 
 

@@ -346,3 +346,20 @@ def test_results_name_the_commit_and_say_when_the_tree_was_dirty(tmp_path, monke
     assert git_commit(tmp_path) == head
     code.write_text("2")
     assert git_commit(tmp_path) == head + "-dirty"
+
+
+def test_bench_replay_times_the_runner_and_puts_mujoco_back(ckpts, tmp_path, capsys):
+    import mujoco
+    from experiments import bench_replay
+    step = mujoco.mj_step
+    out = tmp_path / "bench.json"
+    assert bench_replay.main(["--moves", "2", "--steps", "5", "--repeats", "2",
+                              "--checkpoint", str(ckpts / "tap_normal.npz"), "--out", str(out)]) == 0
+    assert mujoco.mj_step is step
+    doc = json.loads(out.read_text())
+    assert len(doc["passes"]) == 2 and doc["substeps"] == 5
+    for p in doc["passes"]:
+        assert p["control_steps"] == 10 and p["ms_per_control_step"] > 0
+        assert 0 < p["mj_step_share"] < 1
+    assert doc["best_ms_per_control_step"] == min(p["ms_per_control_step"] for p in doc["passes"])
+    assert "ms a control step" in capsys.readouterr().out
