@@ -33,7 +33,8 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--checkpoint", type=Path, default=PACKAGE_CHECKPOINTS / "tap_normal.npz")
-    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "benchmarks" / "bench_replay_cpu.json")
+    ap.add_argument("--out", type=Path,
+                    default=ROOT / "docs" / "benchmarks" / "bench_replay_cpu.json")
     args = ap.parse_args(argv)
     runner = Runner({"tap": policy_lib.load(args.checkpoint)})
     targets = [(10.0 * (i % 3 - 1), -40.0 + 10.0 * (i % 5)) for i in range(args.moves)]
@@ -77,10 +78,11 @@ def main(argv=None) -> int:
     args.out.write_text(json.dumps(doc, indent=1))
     for p in passes:
         print(f"{p['control_steps']} control steps in {p['seconds']:.2f} s: "
-              f"{p['ms_per_control_step']:.3f} ms a step, {100 * p['mj_step_share']:.0f} % in mj_step")
+              f"{p['ms_per_control_step']:.3f} ms a step, "
+              f"{100 * p['mj_step_share']:.0f} % in mj_step")
     print(f"best {best['ms_per_control_step']:.3f} ms a control step "
-          f"({1e3 / best['ms_per_control_step']:.0f} steps/s, {runner.n_substeps} MuJoCo steps each); "
-          f"{args.out}")
+          f"({1e3 / best['ms_per_control_step']:.0f} steps/s, "
+          f"{runner.n_substeps} MuJoCo steps each); {args.out}")
     return 0
 
 

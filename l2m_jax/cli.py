@@ -28,7 +28,8 @@ def _synthesize_parser(sub):
     p.add_argument("--style", choices=("fast", "normal", "accurate"), default=None,
                    help="tap style for events that do not name one (default normal)")
     p.add_argument("--seed", type=int, default=0,
-                   help="seed of the motor noise; the same seed gives the same outputs")
+                   help="seed of the motor noise; the same seed gives the same outputs (with "
+                        "--backend cpu, on any machine)")
     p.add_argument("--posture", choices=("flat", "handheld"), default=None,
                    help="phone flat on the table or handheld (default: the log's, else flat)")
     p.add_argument("--out", type=Path, default=None,

@@ -1,4 +1,4 @@
-"""Solve and store the rest activations (``l2m_jax.rest``) of every scene the shipped policies run in.
+"""Solve and store the rest activations (``l2m_jax.rest``) of the shipped policies' scenes.
 
     python tools/rest_hold.py [--checkpoints checkpoints] [--out mjcf/rest_hold.json]
 
