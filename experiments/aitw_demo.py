@@ -5,6 +5,7 @@ distributions of error rate, duration and effort.
 """
 
 import argparse
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -51,7 +52,10 @@ def main(argv=None) -> int:
     fig.tight_layout()
     args.out.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out / "aitw_demo.png", dpi=120)
-    path = C.write(args.out, "aitw_demo", {"episodes": doc, "runs": args.runs, "style": args.style})
+    path = C.write(args.out, "aitw_demo", {
+        "episodes": doc, "runs": args.runs, "style": args.style, "seed": args.seed,
+        "commit": C.git_commit(), "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "environment": C.environment()})
     print(f"wrote {path} and aitw_demo.png")
     return 0
 

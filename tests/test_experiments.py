@@ -122,6 +122,7 @@ def test_aitw_demo_runs(ckpts, tmp_path):
     doc = json.loads((tmp_path / "aitw_demo.json").read_text())
     ep = doc["episodes"]["sample_episode_clock"]
     assert ep["events"] == 8 and 0.0 <= ep["error_rate"]["mean"] <= 1.0
+    assert doc["commit"] and doc["seed"] == 0 and doc["environment"]["mujoco"]
 
 
 def test_nonfinite_count_runs(ckpts, tmp_path):
