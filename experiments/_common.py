@@ -170,11 +170,17 @@ def environment() -> dict:
             "cpu": cpu, "cpu_flags": flags, "cores": os.cpu_count()}
 
 
-def provenance(runners_: dict) -> dict:
-    """Commit, date, environment (:func:`environment`), and the checkpoint (path, training
-    record) behind each runner: its tap policy, or its only policy (e.g. a swipe runner)."""
+def record() -> dict:
+    """What every result file names: the commit (:func:`git_commit`), the date (UTC) and the
+    environment (:func:`environment`)."""
     return {"commit": git_commit(), "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-            "environment": environment(),
+            "environment": environment()}
+
+
+def provenance(runners_: dict) -> dict:
+    """:func:`record`, and the checkpoint (path, training record) behind each runner: its tap
+    policy, or its only policy (e.g. a swipe runner)."""
+    return {**record(),
             "checkpoints": {s: {"path": _main_policy(r).path,
                                 "actions": _main_policy(r).actions,
                                 "solver": r.solvers[_main_operator(r)],

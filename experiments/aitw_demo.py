@@ -5,7 +5,6 @@ distributions of error rate, duration and effort.
 """
 
 import argparse
-import time
 from pathlib import Path
 
 import pandas as pd
@@ -53,9 +52,7 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out / "aitw_demo.png", dpi=120)
     path = C.write(args.out, "aitw_demo", {
-        "episodes": doc, "runs": args.runs, "style": args.style, "seed": args.seed,
-        "commit": C.git_commit(), "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "environment": C.environment()})
+        "episodes": doc, "runs": args.runs, "style": args.style, "seed": args.seed, **C.record()})
     print(f"wrote {path} and aitw_demo.png")
     return 0
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from experiments._common import environment, git_commit
+from experiments._common import record
 from l2m_jax import policy as policy_lib
 from l2m_jax.runner import Runner, Task
 from l2m_jax.synthesis import PACKAGE_CHECKPOINTS
@@ -70,8 +70,7 @@ def main(argv=None) -> int:
     finally:
         mujoco.mj_step = step
     best = min(passes, key=lambda p: p["ms_per_control_step"])
-    doc = {"commit": git_commit(), "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-           "environment": environment(), "checkpoint": str(args.checkpoint),
+    doc = {**record(), "checkpoint": str(args.checkpoint),
            "substeps": runner.n_substeps, "moves": args.moves, "steps": args.steps,
            "passes": passes, "best_ms_per_control_step": best["ms_per_control_step"]}
     args.out.parent.mkdir(parents=True, exist_ok=True)

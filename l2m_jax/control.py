@@ -21,14 +21,12 @@ SIGMOID_CENTRE = 0.5
 
 def control_map(u, xp=np):
     """Relative control state -> muscle excitation (MuJoCo ``ctrl``), elementwise."""
-    exp = numerics.exp if xp is np else xp.exp      # numpy: the same bits on every machine
-    return 1.0 / (1.0 + exp(-SIGMOID_GAIN * (u - SIGMOID_CENTRE)))
+    return 1.0 / (1.0 + numerics.functions(xp).exp(-SIGMOID_GAIN * (u - SIGMOID_CENTRE)))
 
 
 def inverse_control_map(ctrl, xp=np):
     """Excitation -> relative control state (inverse of :func:`control_map`)."""
-    log = numerics.log if xp is np else xp.log
-    return SIGMOID_CENTRE + log(ctrl / (1.0 - ctrl)) / SIGMOID_GAIN
+    return SIGMOID_CENTRE + numerics.functions(xp).log(ctrl / (1.0 - ctrl)) / SIGMOID_GAIN
 
 
 def expand_action(action, free_actuators, nu, xp=np):

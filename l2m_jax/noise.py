@@ -21,8 +21,7 @@ K_CN = 0.185
 
 def apply(action, z_sdn, z_cn, k_sdn=K_SDN, k_cn=K_CN, xp=np):
     """Noisy action from standard-normal draws ``z_sdn``, ``z_cn`` (same shape as ``action``)."""
-    exp = numerics.exp if xp is np else xp.exp      # numpy: the same bits on every machine
-    eps_sdn = exp(k_sdn * z_sdn) - 1.0          # LogNormal(0, k_sdn) - 1
+    eps_sdn = numerics.functions(xp).exp(k_sdn * z_sdn) - 1.0   # LogNormal(0, k_sdn) - 1
     eps_cn = k_cn * z_cn                             # N(0, k_cn)
     return xp.clip((1.0 + eps_sdn) * action + eps_cn, -1.0, 1.0)
 

@@ -27,6 +27,7 @@ what JAX computes (the MJX backend, training), which keep their own arithmetic.
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
@@ -110,6 +111,13 @@ def matmul(x, w, b=None):
     if b is not None:
         out = out + np.asarray(b, dtype)
     return out
+
+
+def functions(xp):
+    """Where ``exp``, ``log``, ``tanh`` and ``power`` come from for the array namespace ``xp``:
+    this module for numpy (the CPU replay: the same bits on every machine), ``xp`` itself for
+    ``jax.numpy`` (the MJX environment)."""
+    return sys.modules[__name__] if xp is np else xp
 
 
 def _scalar(fn, x):

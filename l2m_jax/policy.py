@@ -29,8 +29,7 @@ class PolicyError(ValueError):
 
 def _swish(x, xp=np):
     """x * sigmoid(x), written with tanh so that large |x| cannot overflow."""
-    tanh = numerics.tanh if xp is np else xp.tanh     # numpy: the same bits on every machine
-    return x * 0.5 * (1.0 + tanh(0.5 * x))
+    return x * 0.5 * (1.0 + numerics.functions(xp).tanh(0.5 * x))
 
 
 def network_output(layers, obs_mean, obs_std, obs, xp=np):
@@ -52,8 +51,8 @@ def network_output(layers, obs_mean, obs_std, obs, xp=np):
 def forward(layers, obs_mean, obs_std, obs, action_size: int, xp=np):
     """The exported policy network's deterministic action, ``tanh(loc)``. ``xp`` is numpy (CPU
     runner) or jax.numpy (batched synthesis)."""
-    tanh = numerics.tanh if xp is np else xp.tanh
-    return tanh(network_output(layers, obs_mean, obs_std, obs, xp)[..., :action_size])
+    out = network_output(layers, obs_mean, obs_std, obs, xp)
+    return numerics.functions(xp).tanh(out[..., :action_size])
 
 
 MIN_STD = 1e-3   # Brax's NormalTanhDistribution: scale = softplus(raw) + min_std

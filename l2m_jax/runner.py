@@ -308,6 +308,19 @@ def _down(first_down):
     return first_down[0], first_down[1]
 
 
+def replay_scenes(pol: Policy) -> list[scene.SceneConfig]:
+    """The scenes ``pol`` can be replayed in: its training scene, with either posture and with
+    MuJoCo's converged solver (``--posture``, ``--solver mujoco``). ``mjcf/rest_hold.json``
+    stores the rest state of each (l2m_jax.rest, tools/rest_hold.py)."""
+    out = []
+    for posture in (None, "flat", "handheld"):
+        for solver in (None, MUJOCO_SOLVER):
+            sc = config_lib.scene_config(replay_config({"op": pol}, posture, solver))
+            if sc not in out:
+                out.append(sc)
+    return out
+
+
 def operator_solver(pol: Policy, solver: dict | None = None) -> dict:
     """The constraint solver's settings (:data:`SOLVER_KEYS`) one policy replays at: ``solver``
     where given (e.g. :data:`MUJOCO_SOLVER`, for every operator alike), else the policy's own

@@ -56,8 +56,7 @@ def goal_offset(tip_world, goal_world_pos, tip_radius, screen, xp=np):
     under = touch.to_phone(tip_world, screen, xp) * 1000.0
     under = under - xp.asarray([0.0, 0.0, tip_radius * 1000.0])
     goal = touch.to_phone(goal_world_pos, screen, xp) * 1000.0
-    tanh = numerics.tanh if xp is np else xp.tanh     # numpy: the same bits on every machine
-    return tanh((goal - under) / GOAL_OFFSET_MM)
+    return numerics.functions(xp).tanh((goal - under) / GOAL_OFFSET_MM)
 
 
 # Swipe directions in the phone frame, in the order the environment draws them.
@@ -138,7 +137,7 @@ def observation(layout, act, info, touch_state, screen, operator, n_steps, xp=np
         "distance": xp.linalg.norm(info["tip_pos"] - goal, axis=-1)[None] / 0.25,
         "width": xp.asarray(info["width_mm"])[None] / 20.0,
         "contact": one_hot,
-        "fatigue": (numerics.tanh if xp is np else xp.tanh)(xp.asarray(info["fatigue"]))[None],
+        "fatigue": numerics.functions(xp).tanh(xp.asarray(info["fatigue"]))[None],
         "operator": xp.asarray([TAP if operator == "tap" else SWIPE], xp.float32),
         "time": (xp.asarray(info["step"]).astype(xp.float32) / n_steps)[None],
         "control": info["u"],
@@ -152,7 +151,6 @@ def observation(layout, act, info, touch_state, screen, operator, n_steps, xp=np
 def effort_rate(force, fmax, xp=np):
     """Consumed-endurance rate (%/s) of the most-loaded muscle (see :mod:`l2m_jax.effort`)."""
     f = 100.0 * xp.abs(force) / fmax
-    power = numerics.power if xp is np else xp.power   # numpy: the same bits on every machine
-    e = 1236.5 / power(xp.maximum(f - 15.0, 1e-6), 0.618) - 72.5
+    e = 1236.5 / numerics.functions(xp).power(xp.maximum(f - 15.0, 1e-6), 0.618) - 72.5
     rate = xp.where(f > 15.0, 100.0 / xp.maximum(e, 1e-3), 0.0)
     return xp.max(rate)

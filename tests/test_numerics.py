@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from l2m_jax import config as config_lib, numerics, rest, runner
+from l2m_jax import numerics, rest, runner
 from l2m_jax.policy import load
 from l2m_jax.synthesis import PACKAGE_CHECKPOINTS
 
@@ -95,17 +95,10 @@ def test_scalar_functions_agree_with_numpy_and_keep_its_edge_values():
 
 
 # ------------------------------------------------------------------ the rest store
-def _scenes(path):
-    pol = load(path)
-    for posture in (None, "flat", "handheld"):
-        for solver in (None, runner.MUJOCO_SOLVER):
-            yield config_lib.scene_config(runner.replay_config({"op": pol}, posture, solver))
-
-
 @pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
 def test_every_shipped_scene_starts_from_a_stored_rest(path):
     stored = [e["scene"] for e in rest.stored_holds()]
-    for sc in _scenes(path):
+    for sc in runner.replay_scenes(load(path)):
         assert rest.scene_key(sc) in stored, (
             f"{path.name}: scene {sc.posture} / {sc.iterations}-{sc.ls_iterations} has no stored "
             f"rest activations: run tools/rest_hold.py and commit mjcf/rest_hold.json")
@@ -115,7 +108,8 @@ def test_the_stored_rest_holds_the_pose_as_a_fresh_solve_does():
     import mujoco
     from l2m_jax import scene
     entry = rest.stored_holds()[0]
-    sc = next(s for s in _scenes(SHIPPED[0]) if rest.scene_key(s) == entry["scene"])
+    sc = next(s for s in runner.replay_scenes(load(SHIPPED[0]))
+              if rest.scene_key(s) == entry["scene"])
     stored = np.asarray(entry["act"])
     assert np.array_equal(rest._hold(sc), stored)          # the replay takes the stored one
     fresh = rest.solve_hold(sc)

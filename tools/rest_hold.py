@@ -20,20 +20,14 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from l2m_jax import config as config_lib, rest, runner  # noqa: E402
+from l2m_jax import rest, runner  # noqa: E402
 from l2m_jax.policy import load  # noqa: E402
 
 
 def scenes(checkpoints: Path) -> list:
     out = []
     for path in sorted(checkpoints.glob("*.npz")):
-        pol = load(path)
-        for posture in (None, "flat", "handheld"):
-            for solver in (None, runner.MUJOCO_SOLVER):
-                cfg = runner.replay_config({"op": pol}, posture=posture, solver=solver)
-                sc = config_lib.scene_config(cfg)
-                if sc not in out:
-                    out.append(sc)
+        out += [sc for sc in runner.replay_scenes(load(path)) if sc not in out]
     return out
 
 
@@ -55,6 +49,9 @@ def main() -> None:
         holds.append({"scene": key, "act": [float(v) for v in act]})
         print(f"solved {sc.posture} {sc.hand} {sc.iterations}/{sc.ls_iterations}: "
               f"{len(act)} activations, mean {act.mean():.4f}")
+    if holds == old:
+        print(f"{args.out}: all {len(holds)} scenes stored already; unchanged")
+        return
     doc = {"format": "l2m-rest-hold", "version": 1,
            "about": "activations that hold the start pose still, per scene (l2m_jax.rest); "
                     "written by tools/rest_hold.py",
