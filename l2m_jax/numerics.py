@@ -14,9 +14,9 @@ machine (docs/results.md item 10, session 36).
   change it: the operands are rounded to integers times powers of two, small enough that the
   float64 product BLAS computes from them is exact; the 3 x 3 rotations of the touch sensor are
   summed out in index order.
-* :func:`tanh`, :func:`exp`, :func:`log` and :func:`power` go through the C library's scalar
-  functions (``math``), one code on every x86-64 machine with FMA, element by element: the
-  vectors are short (a layer of 256 units, one value per muscle).
+* :func:`tanh`, :func:`exp`, :func:`log`, :func:`log1p` and :func:`power` go through the C
+  library's scalar functions (``math``), one code on every x86-64 machine with FMA, element by
+  element: the vectors are short (a layer of 256 units, one value per muscle).
 
 The replay then gives the same runs under other OpenBLAS kernels and without numpy's AVX2 / FMA
 code (``tests/test_numerics.py``), at ~0.96 ms a control step against 0.76 with numpy's own
@@ -114,9 +114,9 @@ def matmul(x, w, b=None):
 
 
 def functions(xp):
-    """Where ``exp``, ``log``, ``tanh`` and ``power`` come from for the array namespace ``xp``:
-    this module for numpy (the CPU replay: the same bits on every machine), ``xp`` itself for
-    ``jax.numpy`` (the MJX environment)."""
+    """Where ``exp``, ``log``, ``log1p``, ``tanh`` and ``power`` come from for the array namespace
+    ``xp``: this module for numpy (the CPU replay: the same bits on every machine), ``xp`` itself
+    for ``jax.numpy`` (the MJX environment)."""
     return sys.modules[__name__] if xp is np else xp
 
 
@@ -156,6 +156,13 @@ def log(x):
     def safe_log(v):
         return -math.inf if v == 0.0 else math.log(v)
     return _scalar(safe_log, x)
+
+
+def log1p(x):
+    """``log(1 + x)`` element-wise, accurate for small ``x``, machine-independent."""
+    def safe_log1p(v):
+        return -math.inf if v == -1.0 else math.log1p(v)
+    return _scalar(safe_log1p, x)
 
 
 def power(x, y: float):

@@ -62,7 +62,11 @@ def loc_scale(x, action_size: int, xp=np, min_std: float = MIN_STD):
     """The network output ``[loc, raw scale]`` -> the tanh-Gaussian's ``(loc, scale)``, as in
     Brax (``scale = softplus(raw) + min_std``)."""
     raw = x[..., action_size:]
-    softplus = xp.logaddexp(0.0, raw)        # log(1 + e^raw), overflow-free in numpy and JAX
+    if xp is np:    # log(1 + e^raw) without overflow, the same bits on every machine
+        fn = numerics.functions(np)
+        softplus = np.maximum(raw, 0) + fn.log1p(fn.exp(-np.abs(raw)))
+    else:
+        softplus = xp.logaddexp(0.0, raw)    # log(1 + e^raw), overflow-free
     return x[..., :action_size], softplus + min_std
 
 
@@ -116,7 +120,9 @@ class Policy:
 
 
 class SampledPolicy(Policy):
-    """A policy whose actions are drawn as in training, ``tanh(loc + scale * z)``."""
+    """A policy whose actions are drawn as in training, ``tanh(loc + scale * z)``, with ``z`` from
+    numpy's ``default_rng(seed)`` and the arithmetic of :mod:`l2m_jax.numerics`, so that a seed
+    gives the same draws on every machine."""
 
     actions = "sampled"
 
@@ -127,7 +133,8 @@ class SampledPolicy(Policy):
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         x = network_output(self._dense, self.obs_mean, self.obs_std, self._checked(obs))
         loc, scale = loc_scale(x, self.action_size)
-        return np.tanh(loc + scale * self.rng.standard_normal(loc.shape)).astype(np.float32)
+        z = self.rng.standard_normal(loc.shape)
+        return numerics.tanh(loc + scale * z).astype(np.float32)
 
 
 def export(path: str | Path, normalizer, policy_params, env_config: dict, obs_layout: dict,

@@ -91,6 +91,9 @@ def test_scalar_functions_agree_with_numpy_and_keep_its_edge_values():
     np.testing.assert_allclose(numerics.power(pos, 0.618), np.power(pos, 0.618), rtol=1e-15)
     assert numerics.exp(np.array(1000.0)) == np.inf
     assert numerics.log(np.array(0.0)) == -np.inf and np.isnan(numerics.log(np.array(-1.0)))
+    small = np.array([1e-300, 1e-12, 1e-3, 0.5, 20.0])
+    np.testing.assert_allclose(numerics.log1p(small), np.log1p(small), rtol=1e-15)
+    assert numerics.log1p(np.array(-1.0)) == -np.inf and np.isnan(numerics.log1p(np.array(-2.0)))
     assert numerics.tanh(np.zeros((2, 3))).shape == (2, 3)
 
 
@@ -151,7 +154,11 @@ for task in (runner.Task("tap", (10.0, -40.0), 10.0), runner.Task("tap", (-20.0,
     traj, state, out = r.run(task, state, rng=np.random.default_rng(3))
     rows.append({"tip": traj.tip.tobytes().hex(), "act": traj.act.tobytes().hex(),
                  "steps": out.steps, "reason": out.reason})
-print(json.dumps({"blas": blas, "runs": rows, "u": r.rest_u.tobytes().hex()}))
+tap = policy.load(sys.argv[1])
+obs = rng.normal(size=(64, tap.obs_size)).astype(np.float32)
+sampled = tap.sampling(7)(obs).tobytes().hex()        # the diagnostic's draws, as in training
+print(json.dumps({"blas": blas, "runs": rows, "u": r.rest_u.tobytes().hex(),
+                  "sampled": sampled}))
 """
 
 
@@ -178,6 +185,7 @@ def test_the_replay_gives_the_same_runs_on_other_machines():
         if env.get("OPENBLAS_CORETYPE") and there["blas"] != here["blas"]:
             differs.append(name)
         assert there["u"] == here["u"], f"{name}: another rest state"
+        assert there["sampled"] == here["sampled"], f"{name}: other sampled actions"
         for k, (a, b) in enumerate(zip(here["runs"], there["runs"])):
             assert (a["steps"], a["reason"]) == (b["steps"], b["reason"]), f"{name}: movement {k}"
             assert a["tip"] == b["tip"] and a["act"] == b["act"], f"{name}: movement {k} moved"
