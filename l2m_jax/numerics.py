@@ -16,7 +16,8 @@ machine (docs/results.md item 10, session 36).
   summed out in index order.
 * :func:`tanh`, :func:`exp`, :func:`log`, :func:`log1p` and :func:`power` go through the C
   library's scalar functions (``math``), one code on every x86-64 machine with FMA, element by
-  element: the vectors are short (a layer of 256 units, one value per muscle).
+  element: the vectors are short (a layer of 256 units, one value per muscle); :func:`logaddexp`
+  is built from them.
 
 The replay then gives the same runs under other OpenBLAS kernels and without numpy's AVX2 / FMA
 code (``tests/test_numerics.py``), at ~0.96 ms a control step against 0.76 with numpy's own
@@ -114,9 +115,9 @@ def matmul(x, w, b=None):
 
 
 def functions(xp):
-    """Where ``exp``, ``log``, ``log1p``, ``tanh`` and ``power`` come from for the array namespace
-    ``xp``: this module for numpy (the CPU replay: the same bits on every machine), ``xp`` itself
-    for ``jax.numpy`` (the MJX environment)."""
+    """Where ``exp``, ``log``, ``log1p``, ``logaddexp``, ``tanh`` and ``power`` come from for the
+    array namespace ``xp``: this module for numpy (the CPU replay: the same bits on every
+    machine), ``xp`` itself for ``jax.numpy`` (the MJX environment)."""
     return sys.modules[__name__] if xp is np else xp
 
 
@@ -163,6 +164,16 @@ def log1p(x):
     def safe_log1p(v):
         return -math.inf if v == -1.0 else math.log1p(v)
     return _scalar(safe_log1p, x)
+
+
+def logaddexp(x1, x2):
+    """``log(e^x1 + e^x2)`` element-wise without overflow, as ``numpy.logaddexp`` (softplus is
+    ``logaddexp(0, x)``), machine-independent."""
+    with np.errstate(invalid="ignore"):        # inf - inf, set right below
+        gap = np.abs(np.subtract(x1, x2))      # a Python float keeps an array's precision
+    both_inf = np.equal(x1, x2) & ~np.isfinite(gap)
+    gap = np.where(both_inf, np.zeros_like(gap), gap)
+    return np.maximum(x1, x2) + log1p(exp(-gap))
 
 
 def power(x, y: float):

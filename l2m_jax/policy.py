@@ -62,11 +62,7 @@ def loc_scale(x, action_size: int, xp=np, min_std: float = MIN_STD):
     """The network output ``[loc, raw scale]`` -> the tanh-Gaussian's ``(loc, scale)``, as in
     Brax (``scale = softplus(raw) + min_std``)."""
     raw = x[..., action_size:]
-    if xp is np:    # log(1 + e^raw) without overflow, the same bits on every machine
-        fn = numerics.functions(np)
-        softplus = np.maximum(raw, 0) + fn.log1p(fn.exp(-np.abs(raw)))
-    else:
-        softplus = xp.logaddexp(0.0, raw)    # log(1 + e^raw), overflow-free
+    softplus = numerics.functions(xp).logaddexp(0.0, raw)    # log(1 + e^raw), overflow-free
     return x[..., :action_size], softplus + min_std
 
 

@@ -94,6 +94,9 @@ def test_scalar_functions_agree_with_numpy_and_keep_its_edge_values():
     small = np.array([1e-300, 1e-12, 1e-3, 0.5, 20.0])
     np.testing.assert_allclose(numerics.log1p(small), np.log1p(small), rtol=1e-15)
     assert numerics.log1p(np.array(-1.0)) == -np.inf and np.isnan(numerics.log1p(np.array(-2.0)))
+    edges = np.array([-np.inf, -800.0, -3.0, 0.0, 3.0, 800.0, np.inf])
+    np.testing.assert_allclose(numerics.logaddexp(0.0, edges), np.logaddexp(0.0, edges), rtol=1e-15)
+    assert numerics.logaddexp(-np.inf, -np.inf) == -np.inf
     assert numerics.tanh(np.zeros((2, 3))).shape == (2, 3)
 
 
@@ -147,14 +150,14 @@ from l2m_jax import policy, runner
 rng = np.random.default_rng(5)
 w, x = rng.normal(size=(256, 256)).astype(np.float32), rng.normal(size=256).astype(np.float32)
 blas = (x @ w).tobytes().hex()
-r = runner.Runner({"tap": policy.load(sys.argv[1]), "swipe": policy.load(sys.argv[2])})
+tap = policy.load(sys.argv[1])
+r = runner.Runner({"tap": tap, "swipe": policy.load(sys.argv[2])})
 rows, state = [], None
 for task in (runner.Task("tap", (10.0, -40.0), 10.0), runner.Task("tap", (-20.0, 50.0), 10.0),
              runner.Task("swipe", (0.0, 10.0), 10.0, end_mm=(0.0, 60.0))):
     traj, state, out = r.run(task, state, rng=np.random.default_rng(3))
     rows.append({"tip": traj.tip.tobytes().hex(), "act": traj.act.tobytes().hex(),
                  "steps": out.steps, "reason": out.reason})
-tap = policy.load(sys.argv[1])
 obs = rng.normal(size=(64, tap.obs_size)).astype(np.float32)
 sampled = tap.sampling(7)(obs).tobytes().hex()        # the diagnostic's draws, as in training
 print(json.dumps({"blas": blas, "runs": rows, "u": r.rest_u.tobytes().hex(),
