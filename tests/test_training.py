@@ -248,6 +248,27 @@ def test_one_compiled_iteration_fresh_resumed_and_fine_tuned(tmp_path):
     assert tuned["trainer"].train_fn._cache_size() == 1
 
 
+def test_a_fine_tune_can_keep_its_parents_normaliser(tmp_path):
+    """``ppo.update_normalizer=false``: the observation statistics stay exactly as the parent
+    left them while the networks train on; by default they move with every iteration."""
+    from l2m_jax import env as env_lib
+    e, p = easy_configs(["ppo.checkpoint_every_s=0"])
+    env = env_lib.TouchEnv(e)
+    p.total_steps = 2 * ppo.steps_per_iteration(p)
+    # the trainer donates its state's buffers: keep copies (the normaliser's count, a brax
+    # UInt64, holds jax arrays even after device_get)
+    copy = lambda tree: jax.tree_util.tree_map(lambda x: jnp.array(np.asarray(x)), tree)
+    parent = copy(ppo.train(env, p, tmp_path / "parent")["train_state"])
+    assert parent.normalizer.count.to_numpy() == 2 * ppo.steps_per_iteration(p)  # by default
+    q = p.copy_and_resolve_references()
+    q.update_normalizer = False
+    init = copy((parent.normalizer, parent.params.policy, parent.params.value))
+    kept = copy(ppo.train(env, q, tmp_path / "kept", init_params=init)["train_state"])
+    flat = lambda tree: np.concatenate([np.ravel(x) for x in jax.tree_util.tree_leaves(tree)])
+    np.testing.assert_array_equal(flat(kept.normalizer), flat(parent.normalizer))
+    assert not np.array_equal(flat(kept.params.policy), flat(parent.params.policy))
+
+
 def _cli(run_dir, extra):
     args = [sys.executable, "-m", "experiments.train_tap", "--run-dir", str(run_dir),
             "--total-steps", "200000"]

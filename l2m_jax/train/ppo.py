@@ -60,6 +60,8 @@ def default_config() -> config_dict.ConfigDict:
     c.reward_scaling = 1e-3          # returns are O(1000): keep values O(1)
     c.max_grad_norm = 1.0
     c.normalize_observations = True
+    c.update_normalizer = True       # False: the observation statistics stay as they are (a
+                                     # fine-tune that keeps its parent's normaliser)
     c.policy_hidden = (256, 256)
     c.value_hidden = (256, 256)
     c.init_noise_std = 0.5
@@ -268,7 +270,8 @@ class Trainer:
         # [U, T, E, ...] -> [U*E, T, ...]
         data = jax.tree_util.tree_map(lambda x: jnp.swapaxes(x, 1, 2), data)
         data = jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[2:]), data)
-        normalizer = running_statistics.update(ts.normalizer, data.observation)
+        normalizer = (running_statistics.update(ts.normalizer, data.observation)
+                      if self.cfg.get("update_normalizer", True) else ts.normalizer)
         (opt_state, params, _), loss_metrics = jax.lax.scan(
             functools.partial(self._sgd, data=data, normalizer=normalizer),
             (ts.opt_state, ts.params, k_sgd), None, length=self.cfg.num_updates_per_batch)
