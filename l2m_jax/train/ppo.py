@@ -271,7 +271,7 @@ class Trainer:
         data = jax.tree_util.tree_map(lambda x: jnp.swapaxes(x, 1, 2), data)
         data = jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[2:]), data)
         normalizer = (running_statistics.update(ts.normalizer, data.observation)
-                      if self.cfg.get("update_normalizer", True) else ts.normalizer)
+                      if self.cfg.update_normalizer else ts.normalizer)
         (opt_state, params, _), loss_metrics = jax.lax.scan(
             functools.partial(self._sgd, data=data, normalizer=normalizer),
             (ts.opt_state, ts.params, k_sgd), None, length=self.cfg.num_updates_per_batch)
