@@ -25,19 +25,29 @@ LEGS = {   # name: (metrics.csv, the env step the leg counts from)
 }
 EDGES = [1.5e6, 3e6, 4.5e6, 6e6, 9e6, 14e6, 19e6, 24e6, 34e6]
 
-for name, (path, start) in LEGS.items():
-    if not path.exists():
-        print(f"{name}: {path} missing")
-        continue
-    rows = [r for r in csv.DictReader(open(path)) if int(r["env_steps"]) > start]
-    print(name)
-    lo = 0.0
-    for hi in EDGES:
-        sel = [r for r in rows if lo < int(r["env_steps"]) - start <= hi]
-        n = sum(int(r["episodes"]) for r in sel)
-        if n:
-            mean = lambda k: sum(int(r["episodes"]) * float(r[k] or 0.0) for r in sel) / n
-            print(f"  +{lo / 1e6:4.1f}-{hi / 1e6:4.1f} M steps  success {mean('success_rate'):.3f}  "
-                  f"timeouts {mean('timeout_rate'):.3f}  limit ends {mean('limit_end_rate'):.3f}  "
-                  f"joint-limit term {mean('term/joint_limit'):.3f}  ({n} episodes)")
-        lo = hi
+
+def report(legs, root=ROOT):
+    """Print every leg's windows. ``legs``: name -> (metrics.csv, the env step the leg counts
+    from[, the step it ends at]); a missing file is named as missing."""
+    for name, (path, start, *end) in legs.items():
+        if not path.exists():
+            print(f"{name}: {path.relative_to(root)} missing")
+            continue
+        stop = end[0] if end else float("inf")
+        rows = [r for r in csv.DictReader(open(path)) if start < int(r["env_steps"]) <= stop]
+        print(name)
+        lo = 0.0
+        for hi in EDGES:
+            sel = [r for r in rows if lo < int(r["env_steps"]) - start <= hi]
+            n = sum(int(r["episodes"]) for r in sel)
+            if n:
+                mean = lambda k: sum(int(r["episodes"]) * float(r[k] or 0.0) for r in sel) / n
+                print(f"  +{lo / 1e6:4.1f}-{hi / 1e6:4.1f} M steps  success "
+                      f"{mean('success_rate'):.3f}  timeouts {mean('timeout_rate'):.3f}  "
+                      f"limit ends {mean('limit_end_rate'):.3f}  "
+                      f"joint-limit term {mean('term/joint_limit'):.3f}  ({n} episodes)")
+            lo = hi
+
+
+if __name__ == "__main__":
+    report(LEGS)
