@@ -26,12 +26,12 @@ LEGS = {   # name: (metrics.csv, the env step the leg counts from)
 EDGES = [1.5e6, 3e6, 4.5e6, 6e6, 9e6, 14e6, 19e6, 24e6, 34e6]
 
 
-def report(legs, root=ROOT):
+def report(legs):
     """Print every leg's windows. ``legs``: name -> (metrics.csv, the env step the leg counts
     from[, the step it ends at]); a missing file is named as missing."""
     for name, (path, start, *end) in legs.items():
         if not path.exists():
-            print(f"{name}: {path.relative_to(root)} missing")
+            print(f"{name}: {path.relative_to(ROOT)} missing")
             continue
         stop = end[0] if end else float("inf")
         rows = [r for r in csv.DictReader(open(path)) if start < int(r["env_steps"]) <= stop]
