@@ -12,7 +12,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[3]
 T, HERE = ROOT / "docs/training", Path(__file__).parent
 RESUMED = 61_030_400                  # the committed state's last logged row
-LEGS = {   # name: (metrics.csv, the env step the leg counts from)
+LEGS = {   # name: (metrics.csv, the env step the leg counts from[, the step it ends at])
     "control (s37, MJX, lr on schedule)": (T / "swipe_jlpast_mjx37_metrics.csv", RESUMED),
     "lr 1e-4 (s37 anneal, MJX)": (T / "swipe_jlpast_anneal37_metrics.csv", RESUMED),
     "normaliser kept (s38, MJX)": (T / "swipe_normfix38_metrics.csv", RESUMED),
