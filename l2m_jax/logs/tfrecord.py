@@ -26,7 +26,6 @@ import struct
 import zlib
 from typing import Any, BinaryIO, Iterable, Iterator, Mapping, NamedTuple, Optional
 
-import google_crc32c
 import numpy as np
 from google.protobuf import descriptor_pb2, descriptor_pool, message, message_factory
 
@@ -42,6 +41,8 @@ _FOOTER = 4    # uint32 crc
 
 def masked_crc32c(data: bytes) -> int:
     """TFRecord's masked CRC32C of ``data``."""
+    import google_crc32c   # here, not at the top: l2m_jax.logs (and all that imports it) loads
+    #                        without it, e.g. the evaluation on the GPU host (docs/gpu.md)
     crc = google_crc32c.value(bytes(data))
     return ((((crc >> 15) | (crc << 17)) & 0xFFFFFFFF) + _MASK_DELTA) & 0xFFFFFFFF
 
