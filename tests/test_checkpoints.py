@@ -4,6 +4,7 @@ performs its operator, and has its training state beside it to resume from."""
 import json
 import tarfile
 
+import jax
 import numpy as np
 import pytest
 
@@ -77,3 +78,36 @@ def test_resuming_a_shipped_run_needs_its_own_options(name):
     env_bare.scene.posture = "handheld" if cfg["env"]["scene"]["posture"] == "flat" else "flat"
     with pytest.raises(ValueError, match="scene.posture"):
         run_lib.resume_changes(cfg["env"], env_bare.to_dict())
+
+
+@pytest.mark.parametrize("name", sorted(RUN_OF), ids=str)
+def test_a_shipped_training_state_restores_into_the_trainer(name, tmp_path):
+    """`--resume` of a shipped run with today's trainer: its checkpoint restores into the
+    training state the trainer builds (parameters, Adam's moments, the schedule's update count,
+    normaliser), and its policy is the one shipped beside it."""
+    from l2m_jax import env as env_lib
+    from l2m_jax.train import checkpoint as ckpt
+    from l2m_jax.train import ppo
+    from l2m_jax.train import run as run_lib
+    run = RUN_OF[name]
+    with tarfile.open(PACKAGE_CHECKPOINTS / "training" / f"{run}.tar.gz") as tar:
+        tar.extractall(tmp_path, filter="data")
+    cfg = json.loads((tmp_path / run / "config.json").read_text())
+    args = run_lib.parser(cfg["env"]["operator"]).parse_args(cfg["argv"][1:] + ["--resume"])
+    env_cfg, ppo_cfg = run_lib.configs(cfg["env"]["operator"], args)
+    trainer = ppo.Trainer(env_lib.TouchEnv(env_cfg), ppo_cfg)
+    state, meta = ckpt.restore(ckpt.manager(tmp_path / run / "checkpoints"),
+                               trainer.init_state(0))
+    assert int(state.iteration) == int(meta["iterations"]) > 0
+    assert int(state.opt_state[1][1].count) == int(meta["iterations"]) * \
+        ppo.updates_per_iteration(ppo_cfg)
+    shipped = policy.load(PACKAGE_CHECKPOINTS / name)
+    if int(meta["iterations"]) != shipped.meta["record"]["iterations"]:
+        # a state trained on past its shipped policy (checkpoints/README.md: tap_fast since
+        # session 13); the policy it was exported from is in the git history
+        assert int(meta["iterations"]) > shipped.meta["record"]["iterations"]
+        return
+    obs = np.random.default_rng(0).normal(size=(16, trainer.env.observation_size)) * 2
+    act = trainer.make_policy((state.normalizer, state.params.policy), deterministic=True)
+    np.testing.assert_allclose(shipped(obs), np.asarray(act(obs, jax.random.PRNGKey(0))[0]),
+                               atol=2e-5)

@@ -27,7 +27,7 @@ for n in (1, 4):
     state = tr.reset_envs(jax.random.PRNGKey(1), 0)
     its = []
     for _ in range(2):
-        ts, state, m = tr.train_fn(ts, state)
+        ts, state, m = tr.train_fn(ts, state, ppo.schedule_inputs(p))
         its.append((jax.device_get(ts.params.policy), np.asarray(jax.device_get(state.obs)),
                     float(m["episodes"])))
     out[n] = its

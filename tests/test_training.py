@@ -12,6 +12,7 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optax
 import pytest
 
 from l2m_jax import curriculum, policy as policy_lib, reward
@@ -122,12 +123,13 @@ def test_stage_switch_does_not_retrace(easy):
     env, cfg, trainer = easy
     ts = trainer.init_state(0)
     state = trainer.reset_envs(jax.random.PRNGKey(0), 0)
-    ts, state, m = trainer.train_fn(ts, state)
+    inputs = ppo.schedule_inputs(cfg)
+    ts, state, m = trainer.train_fn(ts, state, inputs)
     assert trainer.trace_count == 1
     state = ppo.set_level(state, 1)
     # episodes under way keep the difficulty they were drawn at; new ones get the new level
     assert np.all(np.asarray(state.info["task_level"]) == 0)
-    ts, state, m = trainer.train_fn(ts, state)
+    ts, state, m = trainer.train_fn(ts, state, inputs)
     assert trainer.trace_count == 1                      # new level, same program
     assert np.all(np.asarray(state.info["level"]) == 1)
     assert set(np.unique(np.asarray(state.info["task_level"]))) <= {0, 1}
@@ -167,16 +169,18 @@ def test_policy_file_errors(tmp_path):
 
 
 def test_ppo_raises_the_return_of_an_easy_task(easy, tmp_path):
-    env, cfg, _ = easy
+    """80 iterations (on 2 cores in 2026-12: the return -1,000 for the first ~20, then rising
+    past 0 by ~40 and to -300...+800 by 80; 200 iterations reach 0.8 success)."""
+    env, cfg, trainer = easy
     cfg = cfg.copy_and_resolve_references()
-    cfg.total_steps = 200 * ppo.steps_per_iteration(cfg)
+    cfg.total_steps = 80 * ppo.steps_per_iteration(cfg)
     rows = []
-    out = ppo.train(env, cfg, tmp_path / "run", progress=rows.append)
+    out = ppo.train(env, cfg, tmp_path / "run", progress=rows.append, trainer=trainer)
     ret = np.array([r["mean_return"] for r in rows if np.isfinite(r["mean_return"])])
     succ = np.array([r["success_rate"] for r in rows if np.isfinite(r["success_rate"])])
     k = max(len(ret) // 5, 1)
-    assert out["iterations"] >= 200
-    assert ret[-k:].mean() > ret[:k].mean() + 40, (ret[:k].mean(), ret[-k:].mean())
+    assert out["iterations"] >= 80
+    assert ret[-k:].mean() > ret[:k].mean() + 300, (ret[:k].mean(), ret[-k:].mean())
     assert succ[-k:].mean() > succ[:k].mean()
     assert (tmp_path / "run" / "metrics.csv").exists()
     for r in rows:                     # joints past their ranges, logged with every line
@@ -228,42 +232,54 @@ def test_metrics_log_of_a_resumed_run_drops_the_rows_after_its_checkpoint(tmp_pa
     assert ckpt.MetricsLog(tmp_path).dropped == 0            # a fresh leg's reader keeps all
 
 
-def test_one_compiled_iteration_fresh_resumed_and_fine_tuned(tmp_path):
+def test_one_compiled_iteration_fresh_resumed_and_fine_tuned(easy, tmp_path):
     """A fresh state, a restored one (committed arrays, a Python float in the normaliser) and an
     ``--init`` one all run the iteration's single compiled program: on the GPU each extra
-    compile of the iteration cost ~50 s of a resumed leg before this was fixed."""
-    from l2m_jax import env as env_lib
-    e, p = easy_configs(["ppo.checkpoint_every_s=0"])
-    env = env_lib.TouchEnv(e)
+    compile of the iteration cost ~50 s of a resumed leg before this was fixed. So do legs
+    with another --total-steps, learning rate or normaliser switch (ppo.DATA_KEYS)."""
+    env, cfg, trainer = easy
+    p = cfg.copy_and_resolve_references()
+    p.checkpoint_every_s = 0
     p.total_steps = 3 * ppo.steps_per_iteration(p)
     run = tmp_path / "run"
-    fresh = ppo.train(env, p, run)
-    assert fresh["iterations"] == 3 and fresh["trainer"].train_fn._cache_size() == 1
+    fresh = ppo.train(env, p, run, trainer=trainer)
+    assert fresh["iterations"] == 3 and trainer.train_fn._cache_size() == 1
     p.total_steps = 6 * ppo.steps_per_iteration(p)
-    resumed = ppo.train(env, p, run, resume=True)
-    assert resumed["iterations"] == 6 and resumed["trainer"].train_fn._cache_size() == 1
+    p.learning_rate, p.lr_decay_begin = 5e-4, 3 * ppo.updates_per_iteration(p)
+    resumed = ppo.train(env, p, run, resume=True, trainer=trainer)
+    assert resumed["iterations"] == 6 and trainer.train_fn._cache_size() == 1
     ts = resumed["train_state"]
-    tuned = ppo.train(env, p, tmp_path / "tuned", level=1,
+    p.update_normalizer = False
+    tuned = ppo.train(env, p, tmp_path / "tuned", level=1, trainer=trainer,
                       init_params=(ts.normalizer, ts.params.policy, ts.params.value))
-    assert tuned["trainer"].train_fn._cache_size() == 1
+    assert tuned["iterations"] == 6 and trainer.train_fn._cache_size() == 1
+    # a trainer of another program, or of another environment, is refused before it trains
+    other = p.copy_and_resolve_references()
+    other.num_minibatches = 8
+    with pytest.raises(ValueError, match="another program .num_minibatches: 4 -> 8"):
+        ppo.train(env, other, tmp_path / "other", trainer=trainer)
+    from l2m_jax import env as env_lib
+    with pytest.raises(ValueError, match="another environment"):
+        ppo.train(env_lib.TouchEnv(env.config), p, tmp_path / "other", trainer=trainer)
 
 
-def test_a_fine_tune_can_keep_its_parents_normaliser(tmp_path):
+def test_a_fine_tune_can_keep_its_parents_normaliser(easy, tmp_path):
     """``ppo.update_normalizer=false``: the observation statistics stay exactly as the parent
     left them while the networks train on; by default they move with every iteration."""
-    from l2m_jax import env as env_lib
-    e, p = easy_configs(["ppo.checkpoint_every_s=0"])
-    env = env_lib.TouchEnv(e)
+    env, cfg, trainer = easy
+    p = cfg.copy_and_resolve_references()
+    p.checkpoint_every_s = 0
     p.total_steps = 2 * ppo.steps_per_iteration(p)
     # the trainer donates its state's buffers: keep copies (the normaliser's count, a brax
     # UInt64, holds jax arrays even after device_get)
     copy = lambda tree: jax.tree_util.tree_map(lambda x: jnp.array(np.asarray(x)), tree)
-    parent = copy(ppo.train(env, p, tmp_path / "parent")["train_state"])
+    parent = copy(ppo.train(env, p, tmp_path / "parent", trainer=trainer)["train_state"])
     assert parent.normalizer.count.to_numpy() == 2 * ppo.steps_per_iteration(p)  # by default
     q = p.copy_and_resolve_references()
     q.update_normalizer = False
     init = copy((parent.normalizer, parent.params.policy, parent.params.value))
-    kept = copy(ppo.train(env, q, tmp_path / "kept", init_params=init)["train_state"])
+    kept = copy(ppo.train(env, q, tmp_path / "kept", init_params=init,
+                          trainer=trainer)["train_state"])
     flat = lambda tree: np.concatenate([np.ravel(x) for x in jax.tree_util.tree_leaves(tree)])
     np.testing.assert_array_equal(flat(kept.normalizer), flat(parent.normalizer))
     assert not np.array_equal(flat(kept.params.policy), flat(parent.params.policy))
@@ -459,6 +475,17 @@ def test_learning_rate_schedule_with_and_without_a_late_start():
     lr = ppo.learning_rate_schedule(p)
     assert float(lr(0)) == float(lr(240)) == pytest.approx(1e-4)
     assert float(lr(280)) == pytest.approx(6.5e-5) and float(lr(last)) == pytest.approx(3e-5)
+    # the compiled iteration takes the schedule as data (ppo.schedule_inputs); its rates are
+    # optax.linear_schedule's to the bit (the schedule of the runs trained before 2026-12-23)
+    long = ppo.default_config()
+    long.total_steps, long.lr_decay_begin = 400_000_000, 1000
+    for q in (p, long):
+        n, begin = ppo.total_updates(q), int(q.lr_decay_begin)
+        ref = optax.linear_schedule(q.learning_rate, q.min_learning_rate, max(n - begin, 1),
+                                    transition_begin=begin)
+        counts = jnp.asarray([0, 1, begin, begin + 1, n // 3, n - 1, n, n + 5], jnp.int32)
+        ours = jax.jit(ppo.learning_rate_schedule(q))(counts)
+        np.testing.assert_array_equal(np.asarray(ours), np.asarray(jax.jit(ref)(counts)))
 
 
 def test_lr_from_here_goes_on_where_the_last_leg_was(tmp_path):

@@ -117,17 +117,50 @@ def total_updates(cfg) -> int:
     return int(np.ceil(cfg.total_steps / steps_per_iteration(cfg))) * updates_per_iteration(cfg)
 
 
+# Entries of the PPO config that the compiled iteration does not hold as constants: the
+# learning-rate schedule and the normaliser switch come in as data (:func:`schedule_inputs`), the
+# rest is read on the host. Legs and runs that differ only in these (a resumed leg's
+# --total-steps or --lr-from-here, a fine-tune that keeps its normaliser, the tests' short runs)
+# run one compiled program: one XLA compile (~3 min on 2 cores), then JAX's persistent cache.
+# One :class:`Trainer` trains them all (:func:`train`'s ``trainer``).
+DATA_KEYS = ("learning_rate", "min_learning_rate", "lr_decay_begin", "total_steps",
+             "update_normalizer", "seed", "log_every_s", "checkpoint_every_s",
+             "curriculum_window")
+
+
+def schedule_inputs(cfg) -> dict:
+    """The inputs of the compiled iteration that come from ``cfg``: the learning-rate schedule
+    of :func:`learning_rate_schedule` and ``update_normalizer``."""
+    begin = int(cfg.lr_decay_begin)
+    return {"drop": np.float32(cfg.learning_rate - cfg.min_learning_rate),
+            "end": np.float32(cfg.min_learning_rate), "begin": np.int32(begin),
+            "steps": np.int32(max(total_updates(cfg) - begin, 1)),
+            "update_normalizer": np.bool_(cfg.update_normalizer)}
+
+
+def _learning_rate_at(count, inputs):
+    """optax.linear_schedule's arithmetic, with its constants from :func:`schedule_inputs`."""
+    count = jnp.clip(count - inputs["begin"], 0, inputs["steps"])
+    return inputs["drop"] * (1 - count / inputs["steps"]) + inputs["end"]
+
+
 def learning_rate_schedule(cfg) -> optax.Schedule:
     """``learning_rate`` until ``lr_decay_begin`` updates, then linear to ``min_learning_rate``
-    at the run's last update (:func:`total_updates`)."""
-    begin = int(cfg.lr_decay_begin)
-    return optax.linear_schedule(cfg.learning_rate, cfg.min_learning_rate,
-                                 max(total_updates(cfg) - begin, 1), transition_begin=begin)
+    at the run's last update (:func:`total_updates`): the rate the compiled iteration uses."""
+    return functools.partial(_learning_rate_at, inputs=schedule_inputs(cfg))
 
 
-def _optimizer(cfg):
-    return optax.chain(optax.clip_by_global_norm(cfg.max_grad_norm),
-                       optax.adam(learning_rate=learning_rate_schedule(cfg)))
+def _optimizer(max_grad_norm: float, learning_rate) -> optax.GradientTransformation:
+    return optax.chain(optax.clip_by_global_norm(max_grad_norm),
+                       optax.adam(learning_rate=learning_rate))
+
+
+def program_changes(a, b) -> list[str]:
+    """The entries of PPO configs ``a`` and ``b`` that compile different iterations (all but
+    :data:`DATA_KEYS`), as ``key: a -> b``; empty if one :class:`Trainer` trains both."""
+    a, b = a.to_dict(), b.to_dict()
+    return [f"{k}: {a.get(k)} -> {b.get(k)}" for k in sorted(set(a) | set(b))
+            if k not in DATA_KEYS and a.get(k) != b.get(k)]
 
 
 @dataclasses.dataclass
@@ -165,7 +198,10 @@ class Trainer:
         self.steps_per_iter = steps_per_iteration(cfg)
         self.networks = make_networks(self.env.observation_size, self.env.action_size, cfg)
         self.make_policy = ppo_networks.make_inference_fn(self.networks)
-        self.optimizer = _optimizer(cfg)
+        # for the optimizer state (clip, Adam's moments, the schedule's update count), whose
+        # structure does not depend on the schedule's values: the iteration rebuilds the
+        # optimizer around its inputs (_sgd)
+        self.optimizer = _optimizer(cfg.max_grad_norm, learning_rate_schedule(cfg))
         loss_fn = functools.partial(
             ppo_losses.compute_ppo_loss, ppo_network=self.networks,
             entropy_cost=cfg.entropy_cost, discounting=cfg.discounting,
@@ -196,8 +232,11 @@ class Trainer:
         committed to its one device). A fresh state, an ``--init`` one and one restored from a
         checkpoint (committed arrays, a Python float in the normaliser) then all call the same
         compiled iteration as the iteration's own outputs do: each difference in commitment
-        or leaf type is another XLA compile of the whole iteration (~50 s on the GPU)."""
-        return jax.device_put(ts, self.replicated)
+        or leaf type is another XLA compile of the whole iteration (~50 s on the GPU). Leaves
+        are made strongly typed: a fresh normaliser's ``std_eps`` is a weak-typed float, a
+        restored one not, and the two would compile twice in one process."""
+        strong = jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype=jnp.asarray(x).dtype), ts)
+        return jax.device_put(strong, self.replicated)
 
     def reset_envs(self, key, level: int):
         state = self.reset_fn(parallel.split_batch(jax.random.split(key, self.cfg.num_envs),
@@ -243,8 +282,10 @@ class Trainer:
         return f(env_state, self.env_ids, policy_params, key)
 
     # --------------------------------------------------------------- one iteration
-    def _sgd(self, carry, _, data, normalizer):
+    def _sgd(self, carry, _, data, normalizer, inputs):
         opt_state, params, key = carry
+        optimizer = _optimizer(self.cfg.max_grad_norm,
+                               functools.partial(_learning_rate_at, inputs=inputs))
         key, k_perm, k_mb = jax.random.split(key, 3)
         n_mb = self.cfg.num_minibatches
 
@@ -256,24 +297,25 @@ class Trainer:
             opt_state, params, key = c
             key, k_loss = jax.random.split(key)
             (_, metrics), grads = self._loss_and_grad(params, normalizer, mb, k_loss)
-            updates, opt_state = self.optimizer.update(grads, opt_state, params)
+            updates, opt_state = optimizer.update(grads, opt_state, params)
             return (opt_state, optax.apply_updates(params, updates), key), metrics
 
         (opt_state, params, _), metrics = jax.lax.scan(
             minibatch, (opt_state, params, k_mb), jax.tree_util.tree_map(shuffle, data))
         return (opt_state, params, key), metrics
 
-    def _iteration(self, carry, _):
+    def _iteration(self, carry, _, inputs):
         ts, env_state = carry
         key, k_unroll, k_sgd = jax.random.split(ts.key, 3)
         env_state, data = self.rollout(env_state, (ts.normalizer, ts.params.policy), k_unroll)
         # [U, T, E, ...] -> [U*E, T, ...]
         data = jax.tree_util.tree_map(lambda x: jnp.swapaxes(x, 1, 2), data)
         data = jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[2:]), data)
-        normalizer = (running_statistics.update(ts.normalizer, data.observation)
-                      if self.cfg.update_normalizer else ts.normalizer)
+        normalizer = jax.lax.cond(
+            inputs["update_normalizer"],
+            lambda n: running_statistics.update(n, data.observation), lambda n: n, ts.normalizer)
         (opt_state, params, _), loss_metrics = jax.lax.scan(
-            functools.partial(self._sgd, data=data, normalizer=normalizer),
+            functools.partial(self._sgd, data=data, normalizer=normalizer, inputs=inputs),
             (ts.opt_state, ts.params, k_sgd), None, length=self.cfg.num_updates_per_batch)
         ex = data.extras["state_extras"]
         done = ex["ep_done"]
@@ -302,10 +344,12 @@ class Trainer:
                         iteration=ts.iteration + 1)
         return (ts, env_state), {**stats, **metrics}
 
-    def _train_iterations(self, ts: TrainState, env_state):
+    def _train_iterations(self, ts: TrainState, env_state, inputs: dict):
+        """``iterations_per_call`` training iterations; ``inputs``: :func:`schedule_inputs`."""
         self.trace_count += 1
-        (ts, env_state), out = jax.lax.scan(self._iteration, (ts, env_state), None,
-                                            length=self.cfg.iterations_per_call)
+        (ts, env_state), out = jax.lax.scan(
+            functools.partial(self._iteration, inputs=inputs), (ts, env_state), None,
+            length=self.cfg.iterations_per_call)
         sums = {k: v.sum() for k, v in out.items() if k in
                 ("episodes", "successes", "errors", "length_success", "return", "nonfinite",
                  "timeouts", "limit_ends", "level_episodes", "level_successes", "contact_overflow")}
@@ -382,7 +426,7 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
           devices: int | None = None,
           init_params=None, progress: Callable[[dict], None] | None = None,
           max_seconds: float | None = None, on_checkpoint: Callable | None = None,
-          level: int | None = None) -> dict:
+          level: int | None = None, trainer: Trainer | None = None) -> dict:
     """Train PPO on ``env``; checkpoints, logs and the exported policy go to ``run_dir``.
 
     Args:
@@ -394,11 +438,19 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
       on_checkpoint: called as ``on_checkpoint(trainer, train_state, summary)`` after each save.
       level: start at this curriculum level (overrides the config's and a resumed run's).
       devices: local devices to train on, data-parallel (default: all).
+      trainer: a :class:`Trainer` of ``env`` made for a config that differs from ``cfg`` in
+        :data:`DATA_KEYS` at most, to train with its compiled iteration instead of tracing a
+        new one (several short runs in one process; ``devices`` is then the trainer's).
     Returns a summary dict.
     """
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
-    trainer = Trainer(env, cfg, devices=devices)
+    if trainer is None:
+        trainer = Trainer(env, cfg, devices=devices)
+    elif trainer.env is not env or (changed := program_changes(trainer.cfg, cfg)):
+        raise ValueError("the trainer was made for another environment" if trainer.env is not env
+                         else f"the trainer was made for another program ({'; '.join(changed)})")
+    inputs = schedule_inputs(cfg)
     env_cfg = env.config
     cur = Curriculum(level=int(env_cfg.curriculum.start_level), n_levels=len(env.levels),
                      threshold=float(env_cfg.curriculum.threshold),
@@ -451,7 +503,7 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
             on_checkpoint(trainer, ts, {**summary, **meta, "final": final})
 
     while env_steps() < cfg.total_steps:
-        ts, env_state, m = trainer.train_fn(ts, env_state)
+        ts, env_state, m = trainer.train_fn(ts, env_state, inputs)
         m = jax.device_get(m)
         if m["contact_overflow"] > 0:      # dropped contacts: this update learnt wrong physics
             raise RuntimeError(
