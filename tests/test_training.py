@@ -261,6 +261,8 @@ def test_one_compiled_iteration_fresh_resumed_and_fine_tuned(easy, tmp_path):
     from l2m_jax import env as env_lib
     with pytest.raises(ValueError, match="another environment"):
         ppo.train(env_lib.TouchEnv(env.config), p, tmp_path / "other", trainer=trainer)
+    with pytest.raises(ValueError, match="devices=2, but the trainer trains on 1"):
+        ppo.train(env, p, tmp_path / "other", trainer=trainer, devices=2)
 
 
 def test_a_fine_tune_can_keep_its_parents_normaliser(easy, tmp_path):

@@ -440,7 +440,8 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
       devices: local devices to train on, data-parallel (default: all).
       trainer: a :class:`Trainer` of ``env`` made for a config that differs from ``cfg`` in
         :data:`DATA_KEYS` at most, to train with its compiled iteration instead of tracing a
-        new one (several short runs in one process; ``devices`` is then the trainer's).
+        new one (several short runs in one process; ``devices``, if given, must be the
+        trainer's).
     Returns a summary dict.
     """
     run_dir = Path(run_dir)
@@ -450,6 +451,8 @@ def train(env, cfg: config_dict.ConfigDict, run_dir: str | Path, *, resume: bool
     elif trainer.env is not env or (changed := program_changes(trainer.cfg, cfg)):
         raise ValueError("the trainer was made for another environment" if trainer.env is not env
                          else f"the trainer was made for another program ({'; '.join(changed)})")
+    elif devices is not None and devices != trainer.n_devices:
+        raise ValueError(f"devices={devices}, but the trainer trains on {trainer.n_devices}")
     inputs = schedule_inputs(cfg)
     env_cfg = env.config
     cur = Curriculum(level=int(env_cfg.curriculum.start_level), n_levels=len(env.levels),
