@@ -59,6 +59,15 @@ def test_training_state_ships_beside_the_policy(name):
     assert cfg["env"]["reward"]["style"] == meta["reward"]["style"]
 
 
+def _resumed_configs(cfg: dict):
+    """The env and PPO configs of ``--resume`` with a saved run's own options (its
+    config.json, ``cfg``)."""
+    from l2m_jax.train import run as run_lib
+    operator = cfg["env"]["operator"]
+    return run_lib.configs(operator,
+                           run_lib.parser(operator).parse_args(cfg["argv"][1:] + ["--resume"]))
+
+
 @pytest.mark.parametrize("name", sorted(RUN_OF), ids=str)
 def test_resuming_a_shipped_run_needs_its_own_options(name):
     from l2m_jax.train import run as run_lib
@@ -66,9 +75,7 @@ def test_resuming_a_shipped_run_needs_its_own_options(name):
     with tarfile.open(PACKAGE_CHECKPOINTS / "training" / f"{run}.tar.gz") as tar:
         cfg = json.load(tar.extractfile(f"{run}/config.json"))
     operator = cfg["env"]["operator"]
-    own = cfg["argv"][1:]
-    args = run_lib.parser(operator).parse_args(own + ["--resume"])
-    env_cfg, _ = run_lib.configs(operator, args)
+    env_cfg, _ = _resumed_configs(cfg)
     # with them, nothing changes but entries the config gained after the run was saved
     changes = run_lib.resume_changes(cfg["env"], env_cfg.to_dict())
     assert all(": '<absent>' -> " in c for c in changes), changes
@@ -88,13 +95,10 @@ def test_a_shipped_training_state_restores_into_the_trainer(name, tmp_path):
     from l2m_jax import env as env_lib
     from l2m_jax.train import checkpoint as ckpt
     from l2m_jax.train import ppo
-    from l2m_jax.train import run as run_lib
     run = RUN_OF[name]
     with tarfile.open(PACKAGE_CHECKPOINTS / "training" / f"{run}.tar.gz") as tar:
         tar.extractall(tmp_path, filter="data")
-    cfg = json.loads((tmp_path / run / "config.json").read_text())
-    args = run_lib.parser(cfg["env"]["operator"]).parse_args(cfg["argv"][1:] + ["--resume"])
-    env_cfg, ppo_cfg = run_lib.configs(cfg["env"]["operator"], args)
+    env_cfg, ppo_cfg = _resumed_configs(json.loads((tmp_path / run / "config.json").read_text()))
     trainer = ppo.Trainer(env_lib.TouchEnv(env_cfg), ppo_cfg)
     state, meta = ckpt.restore(ckpt.manager(tmp_path / run / "checkpoints"),
                                trainer.init_state(0))

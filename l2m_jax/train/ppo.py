@@ -150,11 +150,6 @@ def learning_rate_schedule(cfg) -> optax.Schedule:
     return functools.partial(_learning_rate_at, inputs=schedule_inputs(cfg))
 
 
-def _optimizer(max_grad_norm: float, learning_rate) -> optax.GradientTransformation:
-    return optax.chain(optax.clip_by_global_norm(max_grad_norm),
-                       optax.adam(learning_rate=learning_rate))
-
-
 def program_changes(a, b) -> list[str]:
     """The entries of PPO configs ``a`` and ``b`` that compile different iterations (all but
     :data:`DATA_KEYS`), as ``key: a -> b``; empty if one :class:`Trainer` trains both."""
@@ -198,10 +193,6 @@ class Trainer:
         self.steps_per_iter = steps_per_iteration(cfg)
         self.networks = make_networks(self.env.observation_size, self.env.action_size, cfg)
         self.make_policy = ppo_networks.make_inference_fn(self.networks)
-        # for the optimizer state (clip, Adam's moments, the schedule's update count), whose
-        # structure does not depend on the schedule's values: the iteration rebuilds the
-        # optimizer around its inputs (_sgd)
-        self.optimizer = _optimizer(cfg.max_grad_norm, learning_rate_schedule(cfg))
         loss_fn = functools.partial(
             ppo_losses.compute_ppo_loss, ppo_network=self.networks,
             entropy_cost=cfg.entropy_cost, discounting=cfg.discounting,
@@ -222,7 +213,8 @@ class Trainer:
         params = ppo_losses.PPONetworkParams(policy=self.networks.policy_network.init(k_pol),
                                              value=self.networks.value_network.init(k_val))
         obs_spec = specs.Array((self.env.observation_size,), jnp.dtype("float32"))
-        ts = TrainState(params=params, opt_state=self.optimizer.init(params),
+        opt_state = self.optimizer(schedule_inputs(self.cfg)).init(params)
+        ts = TrainState(params=params, opt_state=opt_state,
                         normalizer=running_statistics.init_state(obs_spec),
                         iteration=jnp.zeros((), jnp.int32), key=key)
         return self.place(ts)
@@ -282,10 +274,16 @@ class Trainer:
         return f(env_state, self.env_ids, policy_params, key)
 
     # --------------------------------------------------------------- one iteration
+    def optimizer(self, inputs: dict) -> optax.GradientTransformation:
+        """Clipping and Adam at the learning rate of ``inputs`` (:func:`schedule_inputs`); the
+        state it keeps (Adam's moments, the update count) does not depend on them."""
+        return optax.chain(optax.clip_by_global_norm(self.cfg.max_grad_norm),
+                           optax.adam(learning_rate=functools.partial(_learning_rate_at,
+                                                                      inputs=inputs)))
+
     def _sgd(self, carry, _, data, normalizer, inputs):
         opt_state, params, key = carry
-        optimizer = _optimizer(self.cfg.max_grad_norm,
-                               functools.partial(_learning_rate_at, inputs=inputs))
+        optimizer = self.optimizer(inputs)
         key, k_perm, k_mb = jax.random.split(key, 3)
         n_mb = self.cfg.num_minibatches
 
