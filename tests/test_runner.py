@@ -58,7 +58,12 @@ def test_runner_and_mjx_touch_the_same_point(tap_env, batched, single_step, scri
                  float(state.info["width_mm"]), tolerance_mm=float(tol))
         traj, _, out = runner.run(t, noise_draws=lambda k: draws[k], max_steps=80,
                                   stop_on_success=False)
-        if out.first_down_step is not None and out.first_down_step < 60:
+        # a clean landing: the fingertip does not bounce (rise > 1 mm in a step) before it
+        # touches down. An impact of the hand on something else first sends float32
+        # MJX and float64 MuJoCo apart by millimetres within a few steps, a step's difference
+        # in the touch-down, which is not what this test compares.
+        if out.first_down_step is not None and out.first_down_step < 60 and \
+                np.diff(traj.tip[:out.first_down_step + 1, 2]).max() < 1e-3:
             found = (state, out)
             break
     assert found is not None, "no noise sequence made the scripted hand touch the screen"
