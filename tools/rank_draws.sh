@@ -21,24 +21,25 @@ label=$(basename "$pol" .npz)
 out=${3:-runs/rank/$label}
 rm -rf "$out"; mkdir -p "$out/checkpoints"
 cp "$pol" "$out/checkpoints/$ck.npz"
-for draw in "200 0" "400 1" "400 2"; do
-  set -- $draw
+draws="0:200 1:400 2:400"             # seed:runs, the draws every candidate is ranked on
+for draw in $draws; do
+  set -- "${draw#*:}" "${draw%%:*}"
   python -m experiments.success --styles "$style" --posture "$posture" --no-swipe --runs "$1" \
     --seed "$2" --checkpoints "$out/checkpoints" --out "$out/seed$2" > "$out/seed$2.txt" 2>&1 \
     || { echo "rank_draws.sh: experiments.success failed on seed $2 ($out/seed$2.txt):" >&2;
          tail -5 "$out/seed$2.txt" >&2; exit 1; }
 done
-python - "$out" "$style" "$label" "$pol" <<'PY'
-import gzip, json, sys
+python - "$out" "$style" "$label" "$pol" $draws <<'PY'
+import json, sys
 from pathlib import Path
 
 from l2m_jax import policy
 
 out, style, label, pol = Path(sys.argv[1]), sys.argv[2], sys.argv[3], sys.argv[4]
 draws, total = [], {"rest": 0, "chained": 0}
-for seed, runs in ((0, 200), (1, 400), (2, 400)):
-    f = next((out / f"seed{seed}").glob("success.json*"))
-    taps = json.load(gzip.open(f) if f.suffix == ".gz" else open(f))["taps"][style]
+for seed, runs in (map(int, d.split(":")) for d in sys.argv[5:]):
+    f = out / f"seed{seed}" / "success.json"
+    taps = json.loads(f.read_text())["taps"][style]
     row = {"seed": seed, "runs": runs}
     for start in total:
         if taps[start]["n"] != runs:
