@@ -100,6 +100,16 @@ def _pct(x) -> str:
     return "n/a" if x is None else f"{100 * x:.1f} %"
 
 
+def _r2(x) -> str:
+    """Three decimals, or four where three would round a value below the bar up to it (0.9596
+    is not 0.960)."""
+    if x is None:
+        return "n/a"
+    if f"{x:.3f}" == f"{FITTS_R2_BAR:.3f}" and x < FITTS_R2_BAR:
+        return f"{x:.4f}"
+    return f"{x:.3f}"
+
+
 def _get(doc, *keys):
     """``doc[k0][k1]...`` or None where any level is missing (an operator not evaluated)."""
     for k in keys:
@@ -158,7 +168,7 @@ def _fitts_checks(res) -> list[Check]:
     for s in TAP_STYLES:
         v = _get(fitts, "fits", s, "r2")
         out.append(_at_least(f"tap_{s}", "Fitts R^2, 4-14 mm", v, FITTS_R2_BAR, "fitts",
-                             fmt=lambda x: "n/a" if x is None else f"{x:.3f}"))
+                             fmt=_r2))
     mts = {s: {float(c["width_mm"]): c["mt_mean_s"]
                for c in _get(fitts, "fits", s, "conditions") or []
                if _get(c, "width_mm") is not None and _get(c, "mt_mean_s") is not None}

@@ -81,6 +81,10 @@ def test_boundaries_of_the_bars():
     assert not _met(S.scorecard(_study_docs(err4=(0.03, 0.14, 0.40))), "tap_accurate",
                     "first-touch error, 4 mm")
     assert not _met(S.scorecard(_study_docs(r2=0.959)), "tap_normal", "Fitts R^2")
+    # just under the bar it is not printed as the bar
+    r2 = next(c for c in S.scorecard(_study_docs(r2=0.95959)) if c.operator == "tap_normal"
+              and c.criterion.startswith("Fitts R^2"))
+    assert r2.met is False and r2.value == "0.9596" and r2.bar == ">= 0.960"
     assert not _met(S.scorecard(_study_docs(swipe=0.94)), "swipe", "contact kept, left, chained")
 
 
