@@ -96,18 +96,23 @@ def load_results(folder) -> dict[str, dict]:
     return out
 
 
-def _pct(x) -> str:
-    return "n/a" if x is None else f"{100 * x:.1f} %"
+def _pct(x, extra: int = 0) -> str:
+    return "n/a" if x is None else f"{100 * x:.{1 + extra}f} %"
 
 
-def _r2(x) -> str:
-    """Three decimals, or four where three would round a value below the bar up to it (0.9596
-    is not 0.960)."""
-    if x is None:
-        return "n/a"
-    if f"{x:.3f}" == f"{FITTS_R2_BAR:.3f}" and x < FITTS_R2_BAR:
-        return f"{x:.4f}"
-    return f"{x:.3f}"
+def _r2(x, extra: int = 0) -> str:
+    return "n/a" if x is None else f"{x:.{3 + extra}f}"
+
+
+def _shown(value, met, fmt, *bounds) -> str:
+    """``fmt(value)``, with as many more digits as it takes (up to four) for a value that misses
+    its bar not to read as one of the bounds (0.9596 is not 0.960)."""
+    text = fmt(value)
+    extra = 0
+    while met is False and extra < 4 and text in {fmt(b, extra) for b in bounds}:
+        extra += 1
+        text = fmt(value, extra)
+    return text
 
 
 def _get(doc, *keys):
@@ -129,8 +134,8 @@ def _by_width(rows, width_mm: float):
 
 
 def _at_least(op, criterion, value, bar, study, fmt=_pct) -> Check:
-    return Check(op, criterion, fmt(value), f">= {fmt(bar)}",
-                 None if value is None else bool(value >= bar), study)
+    met = None if value is None else bool(value >= bar)
+    return Check(op, criterion, _shown(value, met, fmt, bar), f">= {fmt(bar)}", met, study)
 
 
 def _success_checks(res, study, styles, suffix="") -> list[Check]:
@@ -149,10 +154,10 @@ def _error_checks(res, study, paper: dict, op_of) -> list[Check]:
         for w, p in sorted(by_width.items()):
             row = _by_width(_get(res.get(study), "error_rates", s), w)
             v = _get(row, "error_rate")
+            lo, hi = max(p - ERROR_TOLERANCE, 0), p + ERROR_TOLERANCE
+            met = None if v is None else bool(abs(v - p) <= ERROR_TOLERANCE + 1e-9)
             out.append(Check(op_of(s), f"first-touch error, {w:g} mm (paper {_pct(p)})",
-                             _pct(v), f"{_pct(max(p - ERROR_TOLERANCE, 0))} - "
-                             f"{_pct(p + ERROR_TOLERANCE)}",
-                             None if v is None else bool(abs(v - p) <= ERROR_TOLERANCE + 1e-9),
+                             _shown(v, met, _pct, lo, hi), f"{_pct(lo)} - {_pct(hi)}", met,
                              study))
     return out
 

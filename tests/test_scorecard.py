@@ -86,6 +86,10 @@ def test_boundaries_of_the_bars():
               and c.criterion.startswith("Fitts R^2"))
     assert r2.met is False and r2.value == "0.9596" and r2.bar == ">= 0.960"
     assert not _met(S.scorecard(_study_docs(swipe=0.94)), "swipe", "contact kept, left, chained")
+    # the same for every bar read off a fraction: a swipe rate just under 95 % is not "95.0 %"
+    kept = next(c for c in S.scorecard(_study_docs(swipe=0.9496)) if c.operator == "swipe"
+                and c.criterion == "contact kept, left, chained")
+    assert kept.met is False and kept.value == "94.96 %" and kept.bar == ">= 95.0 %"
 
 
 def test_orderings_are_strict_and_per_size():
