@@ -34,13 +34,14 @@ def main(argv=None) -> int:
     runner = kin.runner
     xs, ys = button_grid(runner.scene_config.phone, *args.grid, 10.0)
     points = [(float(x), float(y)) for y in ys for x in xs]
-    qpos, act, cells = [], [], []
+    qpos, act, held, cells = [], [], [], []
     for i, pt in enumerate(points):
         q, a, fig = kin.held_posture(pt, args.above_mm)
         cells.append({"x_mm": pt[0], "y_mm": pt[1], **fig})
         if fig["holdable"]:
             qpos.append(q)
             act.append(a)
+            held.append(pt)
         print(f"  point {i + 1} of {len(points)} ({pt[0]:.1f}, {pt[1]:.1f}) mm: "
               f"{'held' if fig['holdable'] else 'NOT held, left out'} (joints >= "
               f"{fig['hold_margin_deg']:.1f} deg inside, drift {fig['hold_drift_mm']:.1f} mm "
@@ -50,7 +51,7 @@ def main(argv=None) -> int:
     sc = runner.scene_config
     dest = args.dest or starts.default_path(sc.posture, sc.hand)
     dest.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(dest, qpos=np.asarray(qpos), act=np.asarray(act))
+    np.savez(dest, qpos=np.asarray(qpos), act=np.asarray(act), points_mm=np.asarray(held))
     starts.load(dest, runner.model)            # what the environment will check, checked now
     left_out = [(c["x_mm"], c["y_mm"]) for c in cells if not c["holdable"]]
     dest.with_suffix(".json").write_text(json.dumps({

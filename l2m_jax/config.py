@@ -71,6 +71,14 @@ def default_config() -> config_dict.ConfigDict:
         # synthesis summary's range excess, any limited joint) ends as a failure, as end_at_limit's
         # do; None: never. One joint alone trips it, where end_at_limit takes a mean
         end_past_range_deg=None,
+        # not in the paper: pay for the arm's closeness to the goal's in-range posture
+        # (l2m_jax.guide; reward.py's posture_guide), w_posture_guide per step, the mean joint
+        # distance over guide_scale_deg capped at 1; guide_postures: the table's .npz (None:
+        # mjcf/guide_postures/{posture}_{hand}.npz); guide_sigma_mm: its blending width;
+        # guide_chained_only: chained episodes only
+        w_posture_guide=0.0, guide_scale_deg=30.0,
+        guide_postures=config_dict.placeholder(str), guide_sigma_mm=10.0,
+        guide_chained_only=True,
     ))
     c.curriculum = config_dict.ConfigDict(dict(
         levels=DEFAULT_LEVELS, start_level=0, threshold=0.92, min_episodes=4096,

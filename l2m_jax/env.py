@@ -34,8 +34,8 @@ import numpy as np
 from flax import struct
 from ml_collections import config_dict
 
-from l2m_jax import (control, curriculum, host_physics, measures, noise, rest, reward, scene,
-                     starts, touch)
+from l2m_jax import (control, curriculum, guide, host_physics, measures, noise, rest, reward,
+                     scene, starts, touch)
 from l2m_jax._mjx import mjx
 from l2m_jax.config import OPERATORS, default_config, scene_config  # noqa: F401 (re-exported)
 from l2m_jax.task import (config_layout, effort_rate, goal_world, obs_layout, observation,  # noqa: F401
@@ -167,6 +167,7 @@ class TouchEnv:
         if past is not None and not past > 0:
             raise ValueError(f"env.reward.end_past_range_deg must be > 0 or None, not {past}")
         self._end_past_range = past
+        self._guide = self._guide_table(cfg) if self.weights["posture_guide"] > 0 else None
         self.rest_u = rest.rest_u(self.scene_config, cfg.rest_control)
         self._rest = self._rest_data()
         start_prob = cfg.start.prob if cfg.get("start") else 0.0
@@ -305,6 +306,7 @@ class TouchEnv:
             "errors": jnp.int32(0),
             "fatigue": jnp.float32(0.0),
             "truncation": jnp.float32(0.0),
+            "chained": jnp.bool_(False),
             **self._task_info(k_task, level),
             **_zero_episode_stats(),
         }
@@ -360,7 +362,8 @@ class TouchEnv:
                          jnp.linalg.norm(t.raw_mm - info["end_mm"]) / 1000.0,
                          jnp.linalg.norm(bottom - goal_world))
         act_free = data.act[self._free]
-        raw = reward.terms(dist, act_free, ev["wrong_contact"], jerk, cfg.reward, near)
+        guide_dev = self._guide_deviation(data.qpos, info, ev["phase"])
+        raw = reward.terms(dist, act_free, ev["wrong_contact"], jerk, cfg.reward, near, guide_dev)
         shaping, weighted, worst = reward.combine(raw, diff.stage, self.weights, self.scale)
         steps_left = (self.n_steps - (info["step"] + 1)).astype(jnp.float32)
         # (a wrong touch-down that ends the tap, end_on_wrong_touch, is charged the terminal
@@ -408,6 +411,33 @@ class TouchEnv:
         adr, lo, hi = self._posture
         near = measures.near_limit(qpos[adr], lo, hi, self._limit_margin, xp=jnp)
         return jnp.where(jnp.isfinite(near), near, 1.0)
+
+    def _guide_table(self, cfg):
+        """The posture guide's table (l2m_jax.guide), for a ``w_posture_guide`` > 0."""
+        path = cfg.reward.get("guide_postures", None) or guide.default_path(
+            self.scene_config.posture, self.scene_config.hand)
+        sigma = cfg.reward.get("guide_sigma_mm", 10.0)
+        scale = cfg.reward.get("guide_scale_deg", 30.0)
+        if not (sigma > 0 and scale > 0):
+            raise ValueError(f"env.reward.guide_sigma_mm ({sigma}) and guide_scale_deg ({scale}) "
+                             f"must be > 0")
+        points, q = guide.load(path, self.mj_model)
+        return jnp.asarray(points, jnp.float32), jnp.asarray(q, jnp.float32), float(sigma)
+
+    def _guide_deviation(self, qpos, info, phase):
+        """The posture's mean distance (rad) from the current goal's guide posture (the tap's
+        target; a swipe's start, then its end), 0 where the guide does not apply: no guide, or
+        an episode from rest under ``guide_chained_only``. None without a guide."""
+        if self._guide is None:
+            return None
+        points, q, sigma = self._guide
+        goal = jnp.where(phase == 1, info["end_mm"], info["target_mm"])
+        dev = guide.deviation(qpos[self._posture[0]], guide.posture_for(goal, points, q, sigma,
+                                                                         xp=jnp), xp=jnp)
+        dev = jnp.where(jnp.isfinite(dev), dev, jnp.pi)
+        if self.config.reward.get("guide_chained_only", True):
+            dev = jnp.where(info["chained"], dev, 0.0)
+        return dev
 
     def _end_leaning(self, ev, near, excess):
         """The training variants' end rules: with ``reward.end_at_limit``, a step whose posture
@@ -519,7 +549,8 @@ class TouchEnv:
         fresh = self._reset_from_rest(k_reset, info["level"])
         chain = success & (jax.random.uniform(k_chain) < self.config.chain_prob)
         # chained: keep the body and its control state, draw a new task
-        chained_info = self.continue_with(info, self._task_info(k_chain, info["level"]))
+        chained_info = {**self.continue_with(info, self._task_info(k_chain, info["level"])),
+                        "chained": jnp.bool_(True)}
         chained = state.replace(info=chained_info)
         chained = chained.replace(obs=self._observation(state.data, chained_info,
                                                         jnp.where(info["contact"], touch.ELSEWHERE,

@@ -10,6 +10,11 @@ Shaping terms, each bounded in [-1, 0]:
   posture's joints to a bound of their ranges (:func:`l2m_jax.measures.near_limit`, 0 at
   ``limit_margin_deg`` inside, 1 on the bound), from stage 1. A policy that leans on the
   limits is charged for it (docs/results.md item 10, session 24).
+* ``posture_guide`` -- not in the paper, weight 0 by default: minus the arm's mean joint-angle
+  distance from the in-range posture of the current goal (:mod:`l2m_jax.guide`),
+  ``-min(dev / guide_scale_deg, 1)``, from stage 1; with ``guide_chained_only`` (the default)
+  in chained episodes only, 0 in the others. A shaping aid for the bottom band, meant to be
+  annealed to weight 0 over the last training legs (docs/training.md).
 
 The weighted sum enters per step as ``scale * sum_i w_i r_i`` with
 ``scale = shaping_budget / (T * sum_i w_i)``, so that an episode's shaping can never exceed
@@ -29,15 +34,17 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-TERMS = ("distance", "activation", "wrong_contact", "jerk", "joint_limit")
-STAGE_OF_TERM = {"distance": 1, "wrong_contact": 2, "activation": 3, "jerk": 3, "joint_limit": 1}
+TERMS = ("distance", "activation", "wrong_contact", "jerk", "joint_limit", "posture_guide")
+STAGE_OF_TERM = {"distance": 1, "wrong_contact": 2, "activation": 3, "jerk": 3, "joint_limit": 1,
+                 "posture_guide": 1}
 STYLE_ERROR_WEIGHT = {"fast": 10.0, "normal": 20.0, "accurate": 30.0}
 
 
 def weights(cfg, operator: str) -> dict:
     """Weights of the shaping terms for an operator and the config's style."""
     w = {"distance": cfg.w_distance, "activation": cfg.w_activation, "jerk": cfg.w_jerk,
-         "wrong_contact": 0.0, "joint_limit": cfg.get("w_joint_limit", 0.0)}
+         "wrong_contact": 0.0, "joint_limit": cfg.get("w_joint_limit", 0.0),
+         "posture_guide": cfg.get("w_posture_guide", 0.0)}
     if operator == "tap":
         w["wrong_contact"] = (cfg.w_error if cfg.w_error is not None
                               else STYLE_ERROR_WEIGHT[cfg.style])
@@ -53,17 +60,21 @@ def shaping_scale(cfg, operator: str, n_steps: int) -> float:
     return cfg.shaping_budget / (n_steps * sum(weights(cfg, operator).values()))
 
 
-def terms(dist, activation, wrong_contact, jerk, cfg, near_limit=None) -> dict:
+def terms(dist, activation, wrong_contact, jerk, cfg, near_limit=None, guide_dev=None) -> dict:
     """Raw shaping terms, each in [-1, 0]. ``near_limit``: the posture's joints' nearness to
-    their bounds (..., joints) in [0, 1]; None counts as 0."""
+    their bounds (..., joints) in [0, 1]; ``guide_dev``: the posture's mean distance (rad) from
+    the goal's guide posture, already 0 where the guide does not apply. None counts as 0."""
     limit = (jnp.zeros_like(dist) if near_limit is None
              else -jnp.clip(jnp.mean(near_limit, axis=-1), 0.0, 1.0))
+    guide = (jnp.zeros_like(dist) if guide_dev is None
+             else -jnp.clip(guide_dev / jnp.radians(cfg.get("guide_scale_deg", 30.0)), 0.0, 1.0))
     return {
         "distance": -jnp.clip(dist / cfg.dist_scale, 0.0, 1.0),
         "activation": -jnp.clip(jnp.mean(jnp.square(activation), axis=-1), 0.0, 1.0),
         "wrong_contact": -wrong_contact.astype(jnp.float32),
         "jerk": -jnp.clip(jnp.linalg.norm(jerk, axis=-1) / cfg.jerk_scale, 0.0, 1.0),
         "joint_limit": limit,
+        "posture_guide": guide,
     }
 
 
