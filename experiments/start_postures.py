@@ -2,8 +2,10 @@
 the screen, a posture that holds the fingertip still ``--above-mm`` over it with the joints the
 shoulder's couplings do not drive at least ``--margin-deg`` inside their ranges
 (experiments.reach's hold, from the inverse kinematics). Points whose posture is not held are
-left out and named. Writes mjcf/start_postures/{posture}_{hand}.npz (or --dest) and a JSON of
-the figures beside it.
+left out and named. Writes mjcf/start_postures/{posture}_{hand}.npz (or --dest: ``qpos``,
+``act`` and ``points_mm``, the points held) and a JSON of the figures beside it. The posture
+guide's table (l2m_jax.guide) is one made with ``--grid 4 8 --above-mm 3 --dest
+mjcf/guide_postures/flat_locked.npz``.
 
     python -m experiments.start_postures [--grid 3 4] [--above-mm 20] [--margin-deg 10]
                                          [--posture flat|handheld] [--dest FILE.npz]

@@ -11,7 +11,9 @@ from one of a set of such postures, held still over points of the screen, so the
 experiences the other configuration; evaluation always starts from rest.
 
 A set is a ``.npz`` file with ``qpos`` (K x nq) and ``act`` (K x nu, the activations that hold
-each posture, excitations equal to them), made by ``python -m experiments.start_postures``
+each posture, excitations equal to them), and from session 51 ``points_mm`` (K x 2, the screen
+point each holds the fingertip over; :mod:`l2m_jax.guide` reads it, this module does not), made
+by ``python -m experiments.start_postures``
 for one scene (posture, hand model): ``mjcf/start_postures/{posture}_{hand}.npz``.
 """
 
