@@ -460,6 +460,31 @@ def test_a_run_saved_before_an_entry_existed_resumes_without_it_only():
     new["reward"]["end_past_range_deg"] = 5.0
     with pytest.raises(ValueError, match="reward.end_past_range_deg: None -> 5.0"):
         run_lib.resume_changes(old, new)
+    new["reward"].update(end_past_range_deg=None, w_posture_guide=0.0, guide_scale_deg=30.0,
+                         guide_postures=None, guide_sigma_mm=10.0, guide_chained_only=True)
+    assert run_lib.resume_changes(old, new) == []                    # saved before the guide
+    new["reward"]["w_posture_guide"] = 2.0
+    with pytest.raises(ValueError, match="reward.w_posture_guide: 0.0 -> 2.0"):
+        run_lib.resume_changes(old, new)
+
+
+def test_every_committed_training_state_resumes_under_todays_defaults():
+    """Each state in checkpoints/training/ (saved by older code) resumes with this code's
+    config: every entry added since is at what the run trained with (ABSENT_MEANS)."""
+    import tarfile
+    from l2m_jax import env as env_lib
+    from l2m_jax.train import run as run_lib
+    states = sorted((Path(__file__).parent.parent / "checkpoints" / "training").glob("*.tar.gz"))
+    assert states
+    for path in states:
+        with tarfile.open(path) as tar:
+            name = next(m.name for m in tar.getmembers() if m.name.endswith("/config.json"))
+            saved = json.load(tar.extractfile(name))["env"]
+
+        def merged(default, old):       # today's config with the run's own entries
+            return {k: (merged(v, old.get(k, {})) if isinstance(v, dict) else old.get(k, v))
+                    for k, v in default.items()}
+        run_lib.resume_changes(saved, merged(env_lib.default_config().to_dict(), saved))
 
 
 def test_learning_rate_schedule_with_and_without_a_late_start():

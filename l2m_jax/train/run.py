@@ -197,7 +197,10 @@ IDENTITY_KEYS = ("operator", "reward.", "scene.posture", "scene.hand", "ctrl_dt"
 # entries added to the config after runs were saved, and what a run without them trained with
 ABSENT_MEANS = {"obs_goal_offset": False, "reward.end_on_wrong_touch": False, "naconmax": None,
                 "reward.w_joint_limit": 0.0, "reward.limit_margin_deg": 5.0,
-                "reward.end_at_limit": None, "reward.end_past_range_deg": None}
+                "reward.end_at_limit": None, "reward.end_past_range_deg": None,
+                "reward.w_posture_guide": 0.0, "reward.guide_scale_deg": 30.0,
+                "reward.guide_postures": None, "reward.guide_sigma_mm": 10.0,
+                "reward.guide_chained_only": True}
 
 
 def _flat(d: dict, prefix: str = "") -> dict:
