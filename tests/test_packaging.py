@@ -48,7 +48,8 @@ def test_the_shipped_policies_go_into_the_wheel_and_the_training_states_do_not()
 
 def test_an_installed_layout_builds_the_scene_and_loads_the_policies(tmp_path):
     """The package laid out as a wheel installs it (package data under l2m_jax/), imported
-    from outside the checkout: the scene compiles, the start postures and policies are found."""
+    from outside the checkout: the scene compiles, the start postures, the posture guide's table
+    and the policies are found."""
     site = tmp_path.resolve() / "site"
     shutil.copytree(ROOT / "l2m_jax", site / "l2m_jax",
                     ignore=shutil.ignore_patterns("__pycache__"))
@@ -66,6 +67,9 @@ assert str(scene.MJCF_DIR) == site + "/l2m_jax/mjcf", scene.MJCF_DIR
 assert str(synthesis.PACKAGE_CHECKPOINTS) == site + "/l2m_jax/checkpoints", synthesis.PACKAGE_CHECKPOINTS
 model = scene.cpu_model(scene.SceneConfig(hand="locked"))
 qpos, act = starts.load(starts.default_path("flat", "locked"), model)
+from l2m_jax import guide
+points, q = guide.load(guide.default_path("flat", "locked"), model)
+assert str(guide.default_path("flat", "locked")).startswith(site) and len(points) == 32
 for operator, style in (("tap", "normal"), ("swipe", None)):
     policy.load(synthesis.find_checkpoint(operator, style, "flat", synthesis.PACKAGE_CHECKPOINTS))
 print("ok", len(sorted(synthesis.PACKAGE_CHECKPOINTS.glob("*.npz"))))
