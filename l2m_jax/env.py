@@ -38,9 +38,9 @@ from l2m_jax import (control, curriculum, guide, host_physics, measures, noise, 
                      scene, starts, touch)
 from l2m_jax._mjx import mjx
 from l2m_jax.config import OPERATORS, default_config, scene_config  # noqa: F401 (re-exported)
-from l2m_jax.task import (config_layout, effort_rate, goal_world, obs_layout, observation,  # noqa: F401
-                          phone_mm_to_world, swipe_max_length, swipe_start_bounds,
-                          task_events, SWIPE_DIRECTIONS)
+from l2m_jax.task import (config_layout, effort_rate, goal_mm, goal_world,  # noqa: F401
+                          obs_layout, observation, phone_mm_to_world, swipe_max_length,
+                          swipe_start_bounds, task_events, SWIPE_DIRECTIONS)
 
 
 #: physics implementations: MJX's (jax, warp), or CPU MuJoCo on the host (cpu)
@@ -414,15 +414,15 @@ class TouchEnv:
 
     def _guide_table(self, cfg):
         """The posture guide's table (l2m_jax.guide), for a ``w_posture_guide`` > 0."""
-        path = cfg.reward.get("guide_postures", None) or guide.default_path(
-            self.scene_config.posture, self.scene_config.hand)
-        sigma = cfg.reward.get("guide_sigma_mm", 10.0)
-        scale = cfg.reward.get("guide_scale_deg", 30.0)
-        if not (sigma > 0 and scale > 0):
-            raise ValueError(f"env.reward.guide_sigma_mm ({sigma}) and guide_scale_deg ({scale}) "
-                             f"must be > 0")
+        r = cfg.reward
+        path = r.guide_postures or guide.default_path(self.scene_config.posture,
+                                                      self.scene_config.hand)
+        if not (r.guide_sigma_mm > 0 and r.guide_scale_deg > 0):
+            raise ValueError(f"env.reward.guide_sigma_mm ({r.guide_sigma_mm}) and "
+                             f"guide_scale_deg ({r.guide_scale_deg}) must be > 0")
         points, q = guide.load(path, self.mj_model)
-        return jnp.asarray(points, jnp.float32), jnp.asarray(q, jnp.float32), float(sigma)
+        return (jnp.asarray(points, jnp.float32), jnp.asarray(q, jnp.float32),
+                float(r.guide_sigma_mm), bool(r.guide_chained_only))
 
     def _guide_deviation(self, qpos, info, phase):
         """The posture's mean distance (rad) from the current goal's guide posture (the tap's
@@ -430,12 +430,11 @@ class TouchEnv:
         an episode from rest under ``guide_chained_only``. None without a guide."""
         if self._guide is None:
             return None
-        points, q, sigma = self._guide
-        goal = jnp.where(phase == 1, info["end_mm"], info["target_mm"])
-        dev = guide.deviation(qpos[self._posture[0]], guide.posture_for(goal, points, q, sigma,
-                                                                         xp=jnp), xp=jnp)
+        points, q, sigma, chained_only = self._guide
+        target = guide.posture_for(goal_mm(info, phase, jnp), points, q, sigma, xp=jnp)
+        dev = guide.deviation(qpos[self._posture[0]], target, xp=jnp)
         dev = jnp.where(jnp.isfinite(dev), dev, jnp.pi)
-        if self.config.reward.get("guide_chained_only", True):
+        if chained_only:
             dev = jnp.where(info["chained"], dev, 0.0)
         return dev
 

@@ -67,7 +67,7 @@ def terms(dist, activation, wrong_contact, jerk, cfg, near_limit=None, guide_dev
     limit = (jnp.zeros_like(dist) if near_limit is None
              else -jnp.clip(jnp.mean(near_limit, axis=-1), 0.0, 1.0))
     guide = (jnp.zeros_like(dist) if guide_dev is None
-             else -jnp.clip(guide_dev / jnp.radians(cfg.get("guide_scale_deg", 30.0)), 0.0, 1.0))
+             else -jnp.clip(guide_dev / jnp.radians(cfg.guide_scale_deg), 0.0, 1.0))
     return {
         "distance": -jnp.clip(dist / cfg.dist_scale, 0.0, 1.0),
         "activation": -jnp.clip(jnp.mean(jnp.square(activation), axis=-1), 0.0, 1.0),

@@ -116,11 +116,15 @@ def phone_mm_to_world(p_mm, screen, xp=np):
     return touch.to_world(p, screen, xp)
 
 
-def goal_world(info, phase, screen, xp=np):
-    """The current goal in the world frame: the target (tap; swipe before contact) or the
+def goal_mm(info, phase, xp=np):
+    """The current goal in the phone frame (mm): the target (tap; swipe before contact) or the
     swipe's end point (during the swipe)."""
-    goal_mm = xp.where(phase == 1, info["end_mm"], info["target_mm"])
-    return phone_mm_to_world(goal_mm, screen, xp)
+    return xp.where(phase == 1, info["end_mm"], info["target_mm"])
+
+
+def goal_world(info, phase, screen, xp=np):
+    """The current goal (:func:`goal_mm`) in the world frame."""
+    return phone_mm_to_world(goal_mm(info, phase, xp), screen, xp)
 
 
 def observation(layout, act, info, touch_state, screen, operator, n_steps, xp=np,

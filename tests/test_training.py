@@ -474,17 +474,19 @@ def test_every_committed_training_state_resumes_under_todays_defaults():
     import tarfile
     from l2m_jax import env as env_lib
     from l2m_jax.train import run as run_lib
+
+    def merged(default, old):           # today's config with the run's own entries
+        return {k: (merged(v, old.get(k, {})) if isinstance(v, dict) else old.get(k, v))
+                for k, v in default.items()}
+
     states = sorted((Path(__file__).parent.parent / "checkpoints" / "training").glob("*.tar.gz"))
     assert states
+    today = env_lib.default_config().to_dict()
     for path in states:
         with tarfile.open(path) as tar:
             name = next(m.name for m in tar.getmembers() if m.name.endswith("/config.json"))
             saved = json.load(tar.extractfile(name))["env"]
-
-        def merged(default, old):       # today's config with the run's own entries
-            return {k: (merged(v, old.get(k, {})) if isinstance(v, dict) else old.get(k, v))
-                    for k, v in default.items()}
-        run_lib.resume_changes(saved, merged(env_lib.default_config().to_dict(), saved))
+        run_lib.resume_changes(saved, merged(today, saved))     # raises on an identity change
 
 
 def test_learning_rate_schedule_with_and_without_a_late_start():
