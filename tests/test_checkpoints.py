@@ -14,7 +14,7 @@ from l2m_jax.synthesis import PACKAGE_CHECKPOINTS, checkpoint_name
 
 SHIPPED = sorted(PACKAGE_CHECKPOINTS.glob("*.npz"))
 # training state (checkpoints/training/RUN.tar.gz, a run directory RUN/) of each policy
-RUN_OF = {"tap_normal.npz": "tap_normal46f", "tap_fast.npz": "tap_fast47n",
+RUN_OF = {"tap_normal.npz": "tap_normal52c", "tap_fast.npz": "tap_fast47n",
           "tap_accurate.npz": "tap_accurate47n", "tap_normal_handheld.npz": "tap_handheld45",
           "swipe.npz": "swipe_jlpast"}
 
