@@ -133,6 +133,24 @@ class SampledPolicy(Policy):
         return numerics.tanh(loc + scale * z).astype(np.float32)
 
 
+def input_weight_norms(pol: Policy) -> dict[str, float]:
+    """How much the network reads each observation entry: the mean, over the entry's inputs, of
+    the L2 norm of the input's row of first-layer weights (the inputs are normalised, so the
+    rows compare across entries). An entry the network ignores has rows near zero, e.g. one
+    added in a fine-tune from a policy that never observed it (docs/results.md item 8)."""
+    layout = pol.meta.get("obs_layout") or {}
+    w = pol.layers[0][0]
+    if sum(layout.values()) != w.shape[0]:
+        raise PolicyError(f"{pol.path or 'policy'}: obs_layout {layout} covers "
+                          f"{sum(layout.values())} inputs, the first layer has {w.shape[0]}")
+    rows = np.linalg.norm(w.astype(np.float64), axis=1)
+    out, start = {}, 0
+    for name, size in layout.items():
+        out[name] = float(rows[start:start + size].mean())
+        start += size
+    return out
+
+
 def export(path: str | Path, normalizer, policy_params, env_config: dict, obs_layout: dict,
            record: dict | None = None) -> Path:
     """Write a policy file from Brax PPO parameters (``normalizer``, ``policy_params``)."""

@@ -66,3 +66,41 @@ def test_an_experiment_evaluates_the_sampled_policy_when_asked(pol, tmp_path):
                                "--actions", actions, "--out", str(out)]) == 0
         doc = json.loads((out / "endpoints.json").read_text())
         assert doc["checkpoints"]["normal"]["actions"] == actions
+
+
+def test_input_weight_norms_read_each_entry_of_the_layout(tmp_path):
+    """Each entry's figure is the mean norm of its own rows of W0: zeroing one entry's rows
+    zeroes its figure and no other, and a layout that does not cover W0 is refused."""
+    path = write_policy(tmp_path / "tap_normal.npz", hand="locked", seed=3, goal_offset=True)
+    pol = policy_lib.load(path)
+    layout = pol.meta["obs_layout"]
+    assert "goal_offset" in layout
+    norms = policy_lib.input_weight_norms(pol)
+    assert list(norms) == list(layout)
+    start = list(layout).index("goal_offset")
+    start = sum(list(layout.values())[:start])
+    w = pol.layers[0][0]
+    rows = np.linalg.norm(w[start:start + layout["goal_offset"]], axis=1)
+    assert norms["goal_offset"] == pytest.approx(float(rows.mean()), rel=1e-6)
+    w[start:start + layout["goal_offset"]] = 0.0
+    after = policy_lib.input_weight_norms(pol)
+    assert after["goal_offset"] == 0.0
+    assert all(after[k] == pytest.approx(norms[k]) for k in layout if k != "goal_offset")
+    assert all(v > 0 for k, v in after.items() if k != "goal_offset")
+    pol.meta["obs_layout"] = {**layout, "extra": 2}
+    with pytest.raises(policy_lib.PolicyError, match="obs_layout"):
+        policy_lib.input_weight_norms(pol)
+
+
+def test_input_weights_cli_writes_labelled_json(tmp_path, capsys):
+    from experiments import input_weights
+    a = write_policy(tmp_path / "a.npz", hand="locked", seed=1)
+    b = write_policy(tmp_path / "b.npz", hand="locked", seed=2, goal_offset=True)
+    out = tmp_path / "w.json"
+    assert input_weights.main([f"first={a}", str(b), "--out", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert set(data) == {"first", "b", "what"}
+    assert "goal_offset" in data["b"] and "goal_offset" not in data["first"]
+    assert "goal_offset" in capsys.readouterr().out
+    assert input_weights.main([str(tmp_path / "missing.npz")]) == 1
+    assert "not found" in capsys.readouterr().err
